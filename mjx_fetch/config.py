@@ -1,0 +1,140 @@
+"""Environment configuration: one frozen dataclass, validated on construction."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+SCENARIOS = ("s1", "s2")
+REWARDS = ("sparse", "dense")
+DENSE_OBSTACLE_TERMS = ("proximity", "literal")
+ACTION_MODES = ("gripper", "fingers")
+
+
+@dataclasses.dataclass(frozen=True)
+class EnvConfig:
+    """Everything that defines a FetchPickAndPlace task.
+
+    Distances are metres, times seconds. Defaults follow Gymnasium-Robotics'
+    FetchPickAndPlace-v4 and the paper (T = 100, thresholds, ranges).
+    """
+
+    scenario: str = "s1"  # "s1": no obstacle; "s2": moving obstacle
+    reward: str = "sparse"  # eq. 1 ("sparse") or eq. 2 ("dense")
+    # Dense obstacle term. "proximity" (default): -c2 * max(0, delta_o - R_o),
+    # a penalty that grows as the end-effector nears the obstacle. "literal":
+    # -c2 * R_o as eq. 2 is printed, which rewards approaching the obstacle.
+    dense_obstacle_term: str = "proximity"
+    # "gripper": 4-D action (dx, dy, dz, one command for both fingers), as
+    # Gymnasium. "fingers": 5-D (dx, dy, dz, right finger, left finger), as the
+    # paper's appendix.
+    action_mode: str = "gripper"
+    episode_length: int = 100
+
+    distance_threshold: float = 0.05  # delta_d: success radius around the target
+    obstacle_threshold: float = 0.05  # delta_o: R_o below this is penalised (eq. 1)
+    c1: float = 1.0  # dense gain on R_d
+    c2: float = 1.0  # dense gain on the obstacle term
+    c3: float = 0.0  # gain on ||qdot||^2 of the 7 arm joints (eq. 3); 0 = off
+
+    obj_range: float = 0.15  # block (x, y) uniform in +-obj_range around the gripper
+    target_range: float = 0.15
+    target_in_the_air: bool = True
+    target_air_probability: float = 0.5
+    target_height_max: float = 0.45
+    block_min_gripper_distance: float = 0.1  # block resampled until this far (x, y)
+
+    # Obstacle (S2): a sphere whose x is uniform per episode, whose y sweeps
+    # at constant speed and reverses at the y bounds. Offsets are relative to
+    # the initial gripper position; heights are absolute.
+    obstacle_x_range: float = 0.15
+    obstacle_y_half_span: float = 0.25
+    obstacle_z_range: tuple[float, float] = (0.45, 0.62)
+    obstacle_speed_range: tuple[float, float] = (0.10, 0.30)  # m/s
+
+    # Physics. control_dt / timestep substeps per action; None keeps the XML's.
+    control_dt: float = 0.04
+    timestep: float | None = None
+    solver_iterations: int | None = None
+    solver_ls_iterations: int | None = None
+
+    def __post_init__(self):
+        _choice("scenario", self.scenario, SCENARIOS)
+        _choice("reward", self.reward, REWARDS)
+        _choice("dense_obstacle_term", self.dense_obstacle_term, DENSE_OBSTACLE_TERMS)
+        _choice("action_mode", self.action_mode, ACTION_MODES)
+        if not isinstance(self.episode_length, int) or self.episode_length < 1:
+            raise ValueError(f"episode_length must be a positive int, got {self.episode_length!r}")
+        for name in (
+            "distance_threshold",
+            "obstacle_threshold",
+            "obj_range",
+            "target_range",
+            "target_height_max",
+            "obstacle_x_range",
+            "obstacle_y_half_span",
+            "control_dt",
+        ):
+            _positive(name, getattr(self, name))
+        for name in ("c1", "c2", "c3", "block_min_gripper_distance"):
+            value = getattr(self, name)
+            if not _finite(value) or value < 0:
+                raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
+        if not 0.0 <= self.target_air_probability <= 1.0:
+            raise ValueError(
+                f"target_air_probability must be in [0, 1], got {self.target_air_probability!r}"
+            )
+        if self.block_min_gripper_distance >= self.obj_range * math.sqrt(2):
+            raise ValueError(
+                "block_min_gripper_distance must be below obj_range*sqrt(2), "
+                f"got {self.block_min_gripper_distance!r}"
+            )
+        _interval("obstacle_z_range", self.obstacle_z_range)
+        _interval("obstacle_speed_range", self.obstacle_speed_range)
+        if self.timestep is not None:
+            _positive("timestep", self.timestep)
+            ratio = self.control_dt / self.timestep
+            if abs(ratio - round(ratio)) > 1e-6:
+                raise ValueError(
+                    f"timestep must divide control_dt={self.control_dt}, got {self.timestep!r}"
+                )
+        for name in ("solver_iterations", "solver_ls_iterations"):
+            value = getattr(self, name)
+            if value is not None and (not isinstance(value, int) or value < 1):
+                raise ValueError(f"{name} must be a positive int or None, got {value!r}")
+
+    @property
+    def action_size(self) -> int:
+        return 4 if self.action_mode == "gripper" else 5
+
+    @property
+    def has_obstacle(self) -> bool:
+        return self.scenario == "s2"
+
+    def replace(self, **changes) -> EnvConfig:
+        return dataclasses.replace(self, **changes)
+
+
+def _choice(name, value, allowed):
+    if value not in allowed:
+        raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
+
+
+def _finite(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _positive(name, value):
+    if not _finite(value) or value <= 0:
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+
+
+def _interval(name, value):
+    ok = (
+        isinstance(value, tuple)
+        and len(value) == 2
+        and all(_finite(v) for v in value)
+        and value[0] <= value[1]
+    )
+    if not ok:
+        raise ValueError(f"{name} must be a (low, high) tuple with low <= high, got {value!r}")

@@ -1,0 +1,376 @@
+"""FetchPickAndPlace in MuJoCo MJX: pure, single-env ``reset`` and ``step``.
+
+Batch with ``jax.vmap(env.reset)`` / ``jax.vmap(env.step)``. The semantics are
+Gymnasium-Robotics' FetchPickAndPlace-v4 (DESIGN.md §3): each action moves the
+mocap welded to the gripper by 0.05 * a[:3] from the gripper's current pose
+and drives the fingers relative to their current opening; the obstacle of
+scenario S2 is a mocap body moved kinematically inside the step.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from flax import struct
+from mujoco import mjx
+
+from mjx_fetch import rewards
+from mjx_fetch.config import EnvConfig
+from mjx_fetch.rotations import mat2euler
+
+XML_PATH = Path(__file__).resolve().parent.parent / "xml" / "fetch_pick_and_place.xml"
+
+ARM_JOINTS = (
+    "shoulder_pan_joint",
+    "shoulder_lift_joint",
+    "upperarm_roll_joint",
+    "elbow_flex_joint",
+    "forearm_roll_joint",
+    "wrist_flex_joint",
+    "wrist_roll_joint",
+)
+# Arm pose FetchPickAndPlace-v4 settles in after its setup (read off the
+# reference, mujoco 3.3.7): the gripper site is then at (1.3419, 0.7491, 0.5347).
+REFERENCE_ARM_QPOS = (
+    0.009950557430307292,
+    -0.8256385968827359,
+    -0.003624171078948939,
+    1.4438947294811297,
+    0.0030607215268889593,
+    0.9532184994579591,
+    0.0055181511480799795,
+)
+BLOCK_START = (1.25, 0.53, 0.425, 1.0, 0.0, 0.0, 0.0)  # free-joint qpos before settling
+ROBOT_GEOMS = (
+    "shoulder_pan",
+    "shoulder_lift",
+    "upperarm_roll",
+    "elbow_flex",
+    "forearm_roll",
+    "wrist_flex",
+    "wrist_roll",
+    "palm",
+    "r_finger",
+    "l_finger",
+)
+ACTION_SCALE = 0.05  # metres of mocap displacement per unit action
+GRIPPER_QUAT_DELTA = (1.0, 0.0, 1.0, 0.0)  # added to the body quat, then normalised
+SETTLE_STEPS = 10  # control steps of settling at construction, as the reference
+PARKED_OBSTACLE_Z = -1.0  # S1: the obstacle waits below the floor
+
+
+@struct.dataclass
+class State:
+    """One environment's state. All leaves are arrays (vmappable).
+
+    data: the mjx.Data. obs: {"observation": (obs_dim,), "achieved_goal": (3,),
+    "desired_goal": (3,)}. reward, done: float32 scalars (done = 1 from step T
+    on). metrics: float32 scalars (is_success, failed_to_reach, collided,
+    reached, distance, obstacle_distance, physics_unstable, nonfinite_action).
+    info: {"step": int32, "obstacle": {"pos": (3,), "vel": (3,)},
+    "reward_info": {"obstacle_distance", "joint_speed_sq"}}.
+    """
+
+    data: mjx.Data
+    obs: dict
+    reward: jax.Array
+    done: jax.Array
+    metrics: dict
+    info: dict
+
+
+class FetchPickAndPlace:
+    """The pick-and-place task with scenario S1 (no obstacle) or S2 (moving obstacle)."""
+
+    def __init__(self, config: EnvConfig | None = None, xml_path: str | Path | None = None):
+        self.config = config = config if config is not None else EnvConfig()
+        self.mj_model = _load_model(config, Path(xml_path) if xml_path else XML_PATH)
+        m = self.mj_model
+        self.n_substeps = int(round(config.control_dt / m.opt.timestep))
+        self.dt = self.n_substeps * float(m.opt.timestep)
+
+        body = lambda name: m.body(name).id
+        self._gripper_body = body("gripper_link")
+        self._object_body = body("object0")
+        self._grip_site = m.site("grip").id
+        self._object_site = m.site("object0").id
+        self._mocap_gripper = int(m.body_mocapid[body("mocap")])
+        self._mocap_target = int(m.body_mocapid[body("target")])
+        self._mocap_obstacle = int(m.body_mocapid[body("obstacle")])
+        self._obstacle_geom = m.geom("obstacle").id
+        self.obstacle_radius = float(m.geom_size[self._obstacle_geom, 0])
+        robot_geoms = np.zeros(m.ngeom, dtype=bool)
+        robot_geoms[[m.geom(g).id for g in ROBOT_GEOMS]] = True
+        self._robot_geoms = jnp.asarray(robot_geoms)
+        joint = lambda name: m.joint(name)
+        self._arm_qadr = np.array([joint(j).qposadr[0] for j in ARM_JOINTS])
+        self._arm_dadr = np.array([joint(j).dofadr[0] for j in ARM_JOINTS])
+        # Reference observation order: right finger, then left.
+        self._finger_qadr = np.array([joint(f"{s}_gripper_finger_joint").qposadr[0] for s in "rl"])
+        self._finger_dadr = np.array([joint(f"{s}_gripper_finger_joint").dofadr[0] for s in "rl"])
+        self._block_qadr = int(joint("object0:joint").qposadr[0])
+        # Actuators in XML order (left, right) -> indices into the finger arrays.
+        self._actuator_finger = np.array(
+            [list(self._finger_qadr).index(m.jnt_qposadr[m.actuator_trnid[i, 0]]) for i in range(m.nu)]
+        )
+
+        settled = _settle(m, self)
+        self.initial_gripper_pos = settled.site_xpos[self._grip_site].copy()
+        self.height_offset = float(settled.site_xpos[self._object_site][2])
+        self.mjx_model = mjx.put_model(m)
+        self._data0 = mjx.put_data(m, settled)
+
+        self.episode_length = config.episode_length
+        self.action_size = config.action_size
+        self.goal_size = 3
+        self.observation_size = 25 + (9 if config.has_obstacle else 0)
+
+    # ------------------------------------------------------------------ API
+
+    def compute_reward(self, achieved_goal, desired_goal, reward_info):
+        """The task's reward (see mjx_fetch.rewards.compute_reward); broadcasts."""
+        return rewards.compute_reward(self.config, achieved_goal, desired_goal, reward_info)
+
+    def reset(self, key: jax.Array) -> State:
+        """A fresh episode: block, target and (S2) obstacle sampled from ``key``."""
+        k_block, k_goal, k_obstacle = jax.random.split(key, 3)
+        block_xy = self._sample_block_xy(k_block)
+        goal = self._sample_goal(k_goal)
+        obstacle = self._sample_obstacle(k_obstacle)
+        d0 = self._data0
+        qpos = d0.qpos.at[self._block_qadr : self._block_qadr + 2].set(block_xy)
+        mocap_pos = (
+            d0.mocap_pos.at[self._mocap_target].set(goal).at[self._mocap_obstacle].set(obstacle["pos"])
+        )
+        data = mjx.forward(self.mjx_model, d0.replace(qpos=qpos, mocap_pos=mocap_pos))
+        obs, reward_info = self._observe(data, obstacle, goal)
+        zero = jnp.zeros((), jnp.float32)
+        metrics = self._metrics(obs, reward_info, collided=zero, unstable=zero, nonfinite=zero)
+        reward = self.compute_reward(obs["achieved_goal"], goal, reward_info)
+        info = {"step": jnp.zeros((), jnp.int32), "obstacle": obstacle, "reward_info": reward_info}
+        return State(data=data, obs=obs, reward=reward, done=zero, metrics=metrics, info=info)
+
+    def step(self, state: State, action: jax.Array) -> State:
+        """One control step (n_substeps physics steps). ``action`` in [-1, 1]^action_size."""
+        action = jnp.asarray(action, jnp.float32).reshape(self.action_size)
+        finite = jnp.isfinite(action)
+        action = jnp.clip(jnp.where(finite, action, 0.0), -1.0, 1.0)
+        obstacle = self._move_obstacle(state.info["obstacle"])
+        data = self._apply_action(state.data, action, obstacle["pos"])
+
+        def substep(_, carry):
+            d, hit = carry
+            d = mjx.step(self.mjx_model, d)
+            return d, jnp.maximum(hit, self._obstacle_contact(d))
+
+        new_data, hit = jax.lax.fori_loop(
+            0, self.n_substeps, substep, (data, jnp.zeros((), jnp.float32))
+        )
+        # A non-finite physics state is never kept: the step is undone and the
+        # episode flagged, so that the trainer can drop and reset it.
+        blew_up = ~(jnp.isfinite(new_data.qpos).all() & jnp.isfinite(new_data.qvel).all())
+        new_data = jax.tree.map(lambda new, old: jnp.where(blew_up, old, new), new_data, data)
+        unstable = jnp.maximum(state.metrics["physics_unstable"], blew_up.astype(jnp.float32))
+
+        goal = state.obs["desired_goal"]
+        obs, reward_info = self._observe(new_data, obstacle, goal)
+        collided = jnp.maximum(state.metrics["collided"], hit)
+        nonfinite = state.metrics["nonfinite_action"] + (~finite.all()).astype(jnp.float32)
+        metrics = self._metrics(obs, reward_info, collided, unstable, nonfinite)
+        reward = self.compute_reward(obs["achieved_goal"], goal, reward_info)
+        step = state.info["step"] + 1
+        done = (step >= self.episode_length).astype(jnp.float32)
+        info = {"step": step, "obstacle": obstacle, "reward_info": reward_info}
+        return State(data=new_data, obs=obs, reward=reward, done=done, metrics=metrics, info=info)
+
+    # ------------------------------------------------------------ internals
+
+    def _sample_block_xy(self, key):
+        """Uniform in +-obj_range around the gripper, resampled while too close to it."""
+        center = jnp.asarray(self.initial_gripper_pos[:2])
+        r = self.config.obj_range
+
+        def too_close(carry):
+            _, xy = carry
+            return jnp.linalg.norm(xy - center) < self.config.block_min_gripper_distance
+
+        def draw(carry):
+            k, _ = carry
+            k, sub = jax.random.split(k)
+            return k, center + jax.random.uniform(sub, (2,), minval=-r, maxval=r)
+
+        _, xy = jax.lax.while_loop(too_close, draw, draw((key, center)))
+        return xy
+
+    def _sample_goal(self, key):
+        k_xy, k_air, k_height = jax.random.split(key, 3)
+        c = self.config
+        xy = self.initial_gripper_pos[:2] + jax.random.uniform(
+            k_xy, (2,), minval=-c.target_range, maxval=c.target_range
+        )
+        lift = jax.random.uniform(k_height, (), maxval=c.target_height_max)
+        in_air = c.target_in_the_air & (jax.random.uniform(k_air) < c.target_air_probability)
+        z = self.height_offset + jnp.where(in_air, lift, 0.0)
+        return jnp.concatenate([xy, z[None]]).astype(jnp.float32)
+
+    def _obstacle_y_bounds(self):
+        y0, span = float(self.initial_gripper_pos[1]), self.config.obstacle_y_half_span
+        return y0 - span, y0 + span
+
+    def _sample_obstacle(self, key):
+        g = jnp.asarray(self.initial_gripper_pos, jnp.float32)
+        if not self.config.has_obstacle:
+            pos = g.at[2].set(PARKED_OBSTACLE_Z)
+            return {"pos": pos, "vel": jnp.zeros(3, jnp.float32)}
+        c = self.config
+        kx, ky, kz, ks, kd = jax.random.split(key, 5)
+        lo, hi = self._obstacle_y_bounds()
+        x = g[0] + jax.random.uniform(kx, minval=-c.obstacle_x_range, maxval=c.obstacle_x_range)
+        y = jax.random.uniform(ky, minval=lo, maxval=hi)
+        z = jax.random.uniform(kz, minval=c.obstacle_z_range[0], maxval=c.obstacle_z_range[1])
+        speed = jax.random.uniform(ks, minval=c.obstacle_speed_range[0], maxval=c.obstacle_speed_range[1])
+        direction = jnp.where(jax.random.bernoulli(kd), 1.0, -1.0)
+        vel = jnp.array([0.0, 1.0, 0.0], jnp.float32) * speed * direction
+        return {"pos": jnp.stack([x, y, z]).astype(jnp.float32), "vel": vel}
+
+    def _move_obstacle(self, obstacle):
+        """Constant y speed, reflected at the y bounds; x and z stay."""
+        if not self.config.has_obstacle:
+            return obstacle
+        lo, hi = self._obstacle_y_bounds()
+        y = obstacle["pos"][1] + obstacle["vel"][1] * self.dt
+        vy = obstacle["vel"][1]
+        over, under = y > hi, y < lo
+        y = jnp.where(over, 2 * hi - y, jnp.where(under, 2 * lo - y, y))
+        vy = jnp.where(over | under, -vy, vy)
+        return {"pos": obstacle["pos"].at[1].set(y), "vel": obstacle["vel"].at[1].set(vy)}
+
+    def _apply_action(self, data, action, obstacle_pos):
+        """Gymnasium's mocap_set_action + ctrl_set_action, and the obstacle's new place."""
+        body_pos = data.xpos[self._gripper_body]
+        body_quat = data.xquat[self._gripper_body]
+        quat = body_quat + jnp.asarray(GRIPPER_QUAT_DELTA)
+        quat = quat / jnp.linalg.norm(quat)
+        mocap_pos = data.mocap_pos.at[self._mocap_gripper].set(body_pos + ACTION_SCALE * action[:3])
+        mocap_pos = mocap_pos.at[self._mocap_obstacle].set(obstacle_pos)
+        mocap_quat = data.mocap_quat.at[self._mocap_gripper].set(quat)
+        if self.config.action_mode == "gripper":
+            finger_cmd = jnp.stack([action[3], action[3]])  # (right, left)
+        else:
+            finger_cmd = action[3:5]  # paper's order: right, left
+        finger_q = data.qpos[self._finger_qadr]
+        ctrl = (finger_q + finger_cmd)[self._actuator_finger]
+        return data.replace(mocap_pos=mocap_pos, mocap_quat=mocap_quat, ctrl=ctrl)
+
+    def _obstacle_contact(self, data):
+        """1.0 if the obstacle touches any robot geom in this physics step."""
+        if not self.config.has_obstacle:
+            return jnp.zeros((), jnp.float32)
+        con = data._impl.contact
+        g1, g2 = con.geom1, con.geom2
+        robot = (
+            (g1 == self._obstacle_geom) & self._robot_geoms[jnp.maximum(g2, 0)]
+        ) | ((g2 == self._obstacle_geom) & self._robot_geoms[jnp.maximum(g1, 0)])
+        return jnp.any(robot & (con.dist < 0)).astype(jnp.float32)
+
+    def _observe(self, data, obstacle, goal):
+        """The reference's 25-D observation (+ 9 obstacle features in S2) and reward info."""
+        m, dt = self.mjx_model, self.dt
+        grip_pos = data.site_xpos[self._grip_site]
+        grip_jacp, _ = mjx.jac(m, data, grip_pos, self._gripper_body)
+        grip_velp = grip_jacp.T @ data.qvel * dt
+        obj_pos = data.site_xpos[self._object_site]
+        obj_jacp, obj_jacr = mjx.jac(m, data, obj_pos, self._object_body)
+        obj_velp = obj_jacp.T @ data.qvel * dt - grip_velp
+        obj_velr = obj_jacr.T @ data.qvel * dt
+        obj_rot = mat2euler(data.site_xmat[self._object_site])
+        parts = [
+            grip_pos,
+            obj_pos,
+            obj_pos - grip_pos,
+            data.qpos[self._finger_qadr],
+            obj_rot,
+            obj_velp,
+            obj_velr,
+            grip_velp,
+            data.qvel[self._finger_dadr] * dt,
+        ]
+        if self.config.has_obstacle:
+            parts += [obstacle["pos"], obstacle["pos"] - grip_pos, obstacle["vel"] * dt]
+            r_o = jnp.maximum(jnp.linalg.norm(grip_pos - obstacle["pos"]) - self.obstacle_radius, 0.0)
+        else:
+            r_o = jnp.asarray(rewards.NO_OBSTACLE_DISTANCE)
+        obs = {
+            "observation": jnp.concatenate(parts).astype(jnp.float32),
+            "achieved_goal": obj_pos.astype(jnp.float32),
+            "desired_goal": goal.astype(jnp.float32),
+        }
+        reward_info = {
+            "obstacle_distance": r_o.astype(jnp.float32),
+            "joint_speed_sq": jnp.sum(data.qvel[self._arm_dadr] ** 2).astype(jnp.float32),
+        }
+        return obs, reward_info
+
+    def _metrics(self, obs, reward_info, collided, unstable, nonfinite):
+        distance = rewards.goal_distance(obs["achieved_goal"], obs["desired_goal"])
+        reached = (distance < self.config.distance_threshold).astype(jnp.float32)
+        return {
+            **rewards.outcome(reached, collided),
+            "reached": reached,
+            "distance": distance.astype(jnp.float32),
+            "obstacle_distance": reward_info["obstacle_distance"],
+            "physics_unstable": unstable,
+            "nonfinite_action": nonfinite,
+        }
+
+
+def _load_model(config: EnvConfig, xml_path: Path) -> mujoco.MjModel:
+    if not xml_path.is_file():
+        raise FileNotFoundError(f"scene XML not found: {xml_path}")
+    root = ET.parse(xml_path).getroot()
+    if not config.has_obstacle:
+        # S1: the obstacle collides with nothing, so MJX does not test it.
+        for geom in root.iter("geom"):
+            if geom.get("name") == "obstacle":
+                geom.set("contype", "0")
+                geom.set("conaffinity", "0")
+    model = mujoco.MjModel.from_xml_string(ET.tostring(root, encoding="unicode"))
+    if config.timestep is not None:
+        model.opt.timestep = config.timestep
+    if config.solver_iterations is not None:
+        model.opt.iterations = config.solver_iterations
+    if config.solver_ls_iterations is not None:
+        model.opt.ls_iterations = config.solver_ls_iterations
+    ratio = config.control_dt / model.opt.timestep
+    if abs(ratio - round(ratio)) > 1e-6:
+        raise ValueError(
+            f"control_dt={config.control_dt} is not a multiple of the timestep {model.opt.timestep}"
+        )
+    return model
+
+
+def _settle(m: mujoco.MjModel, env: FetchPickAndPlace) -> mujoco.MjData:
+    """The initial state: reference arm pose, block on the table, weld at rest.
+
+    Runs on CPU MuJoCo once, as the reference's _env_setup does (10 control
+    steps with the mocap holding the gripper in place).
+    """
+    d = mujoco.MjData(m)
+    d.qpos[env._arm_qadr] = REFERENCE_ARM_QPOS
+    d.qpos[env._block_qadr : env._block_qadr + 7] = BLOCK_START
+    mujoco.mj_forward(m, d)
+    quat = np.asarray(GRIPPER_QUAT_DELTA) / np.linalg.norm(GRIPPER_QUAT_DELTA)
+    d.mocap_pos[env._mocap_gripper] = d.xpos[env._gripper_body]
+    d.mocap_quat[env._mocap_gripper] = quat
+    d.mocap_pos[env._mocap_obstacle] = (1.3, 0.75, PARKED_OBSTACLE_Z)
+    for _ in range(SETTLE_STEPS):
+        mujoco.mj_step(m, d, nstep=env.n_substeps)
+    d.time = 0.0
+    d.ctrl[:] = 0.0
+    mujoco.mj_forward(m, d)
+    return d
