@@ -116,7 +116,10 @@ class FetchPickAndPlace:
         self._block_qadr = int(joint("object0:joint").qposadr[0])
         # Actuators in XML order (left, right) -> indices into the finger arrays.
         self._actuator_finger = np.array(
-            [list(self._finger_qadr).index(m.jnt_qposadr[m.actuator_trnid[i, 0]]) for i in range(m.nu)]
+            [
+                list(self._finger_qadr).index(m.jnt_qposadr[m.actuator_trnid[i, 0]])
+                for i in range(m.nu)
+            ]
         )
 
         settled = _settle(m, self)
@@ -145,7 +148,10 @@ class FetchPickAndPlace:
         d0 = self._data0
         qpos = d0.qpos.at[self._block_qadr : self._block_qadr + 2].set(block_xy)
         mocap_pos = (
-            d0.mocap_pos.at[self._mocap_target].set(goal).at[self._mocap_obstacle].set(obstacle["pos"])
+            d0.mocap_pos.at[self._mocap_target]
+            .set(goal)
+            .at[self._mocap_obstacle]
+            .set(obstacle["pos"])
         )
         data = mjx.forward(self.mjx_model, d0.replace(qpos=qpos, mocap_pos=mocap_pos))
         obs, reward_info = self._observe(data, obstacle, goal)
@@ -233,7 +239,9 @@ class FetchPickAndPlace:
         x = g[0] + jax.random.uniform(kx, minval=-c.obstacle_x_range, maxval=c.obstacle_x_range)
         y = jax.random.uniform(ky, minval=lo, maxval=hi)
         z = jax.random.uniform(kz, minval=c.obstacle_z_range[0], maxval=c.obstacle_z_range[1])
-        speed = jax.random.uniform(ks, minval=c.obstacle_speed_range[0], maxval=c.obstacle_speed_range[1])
+        speed = jax.random.uniform(
+            ks, minval=c.obstacle_speed_range[0], maxval=c.obstacle_speed_range[1]
+        )
         direction = jnp.where(jax.random.bernoulli(kd), 1.0, -1.0)
         vel = jnp.array([0.0, 1.0, 0.0], jnp.float32) * speed * direction
         return {"pos": jnp.stack([x, y, z]).astype(jnp.float32), "vel": vel}
@@ -273,9 +281,9 @@ class FetchPickAndPlace:
             return jnp.zeros((), jnp.float32)
         con = data._impl.contact
         g1, g2 = con.geom1, con.geom2
-        robot = (
-            (g1 == self._obstacle_geom) & self._robot_geoms[jnp.maximum(g2, 0)]
-        ) | ((g2 == self._obstacle_geom) & self._robot_geoms[jnp.maximum(g1, 0)])
+        robot = ((g1 == self._obstacle_geom) & self._robot_geoms[jnp.maximum(g2, 0)]) | (
+            (g2 == self._obstacle_geom) & self._robot_geoms[jnp.maximum(g1, 0)]
+        )
         return jnp.any(robot & (con.dist < 0)).astype(jnp.float32)
 
     def _observe(self, data, obstacle, goal):
@@ -302,7 +310,9 @@ class FetchPickAndPlace:
         ]
         if self.config.has_obstacle:
             parts += [obstacle["pos"], obstacle["pos"] - grip_pos, obstacle["vel"] * dt]
-            r_o = jnp.maximum(jnp.linalg.norm(grip_pos - obstacle["pos"]) - self.obstacle_radius, 0.0)
+            r_o = jnp.maximum(
+                jnp.linalg.norm(grip_pos - obstacle["pos"]) - self.obstacle_radius, 0.0
+            )
         else:
             r_o = jnp.asarray(rewards.NO_OBSTACLE_DISTANCE)
         obs = {
