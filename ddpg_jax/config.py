@@ -1,0 +1,242 @@
+"""Every knob of the DDPG + HER learner, in one frozen dataclass.
+
+Two presets:
+
+* :func:`paper_config`: the hyper-parameters the paper lists for scenario S2
+  (DESIGN.md §2), i.e. openai/baselines HER run by one MPI worker with two
+  parallel envs.
+* :func:`default_config`: a starting point for thousands of envs on one GPU
+  (DESIGN.md §5). A cycle of 4096 envs × 100 steps yields 409,600 transitions,
+  two hundred times what 19 baselines workers collect per cycle, so the learner
+  takes larger batches (16384: large critic batches keep updates stable and
+  cost little on the GPU, 0.75 ms per update at this size on one H100), more
+  updates per cycle (200, about 8 replays of each new transition, ≈0.15 s
+  beside ≥1.4 s of physics), the baselines learning rate 1e-3 (large batches
+  have little gradient noise, so the paper's 1e-4 would only slow learning),
+  a polyak step every 40 updates (the baselines rate of target updates per
+  gradient step) and a buffer of 2e7 transitions (≈49 cycles, ≈3 GB at Fetch
+  sizes; 1e6 would hold only 2.4 cycles and make the learner almost
+  on-policy). These values are educated guesses, to be tuned on the GPU.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+REPLAY_STRATEGIES = ("future", "final", "none")
+NOISE_TYPES = ("gaussian", "ou")
+
+
+@dataclasses.dataclass(frozen=True)
+class DDPGConfig:
+    """DDPG + HER hyper-parameters. Invalid values raise ``ValueError`` naming the field."""
+
+    # Networks: hidden layer widths; (256, 256, 256) is the paper's 4 layers in all.
+    hidden_sizes: tuple[int, ...] = (256, 256, 256)
+    actor_lr: float = 1e-3
+    critic_lr: float = 1e-3
+    # Global-norm gradient clipping of each network; None: no clipping (baselines).
+    max_grad_norm: float | None = None
+
+    # Learner schedule: an epoch is n_cycles cycles; a cycle is rollouts_per_cycle
+    # rollouts of num_envs parallel envs, then n_batches gradient updates.
+    batch_size: int = 256
+    n_batches: int = 40
+    n_cycles: int = 50
+    num_envs: int = 2
+    rollouts_per_cycle: int = 1
+    # Episodes of the deterministic policy per evaluation (make_evaluate's default).
+    n_test_rollouts: int = 10
+
+    # Targets. polyak: target ← polyak·target + (1 − polyak)·online.
+    polyak: float = 0.95
+    # Updates between polyak steps; None: one step per cycle, after its n_batches
+    # updates (baselines).
+    target_update_every: int | None = None
+    # Discount; None: 1 − 1/T (baselines), T the env's episode length.
+    gamma: float | None = None
+    # Clip critic targets to [−1/(1−γ), 0] (baselines); valid only for rewards ≤ 0.
+    clip_target: bool = True
+    # Weight of mean(μ(s)²) in the actor loss.
+    action_l2: float = 1.0
+
+    # Inputs: observations and goals clipped to ±clip_obs, normalised with
+    # std floored at norm_eps, then clipped to ±norm_clip.
+    clip_obs: float = 200.0
+    norm_clip: float = 5.0
+    norm_eps: float = 0.01
+
+    # Replay: HER strategy, relabelling ratio k (future_p = 1 − 1/(1 + k)),
+    # capacity in transitions (rounded down to whole episodes).
+    replay_strategy: str = "future"
+    replay_k: int = 4
+    buffer_size: int = 1_000_000
+
+    # Exploration: noise (Gaussian noise_eps·N(0, 1), or Ornstein-Uhlenbeck),
+    # clipped to [-1, 1], then a uniform random action with probability random_eps.
+    noise_type: str = "gaussian"
+    noise_eps: float = 0.2
+    random_eps: float = 0.3
+    ou_theta: float = 0.15
+    ou_sigma: float = 0.2
+
+    def __post_init__(self):
+        object.__setattr__(self, "hidden_sizes", tuple(self.hidden_sizes))
+        _check(
+            bool(self.hidden_sizes) and all(_is_int(h) and h > 0 for h in self.hidden_sizes),
+            "hidden_sizes",
+            "must be a non-empty sequence of positive ints",
+        )
+        for name in ("actor_lr", "critic_lr", "clip_obs", "norm_clip", "norm_eps"):
+            _check(_finite(getattr(self, name)) and getattr(self, name) > 0, name, "must be > 0")
+        _check(
+            self.max_grad_norm is None or (_finite(self.max_grad_norm) and self.max_grad_norm > 0),
+            "max_grad_norm",
+            "must be None or > 0",
+        )
+        for name in (
+            "batch_size",
+            "n_batches",
+            "n_cycles",
+            "num_envs",
+            "rollouts_per_cycle",
+            "n_test_rollouts",
+            "buffer_size",
+        ):
+            value = getattr(self, name)
+            _check(_is_int(value) and value > 0, name, "must be a positive int")
+        _check(_finite(self.polyak) and 0.0 <= self.polyak < 1.0, "polyak", "must be in [0, 1)")
+        _check(
+            self.target_update_every is None
+            or (_is_int(self.target_update_every) and self.target_update_every > 0),
+            "target_update_every",
+            "must be None or a positive int",
+        )
+        _check(
+            self.gamma is None or (_finite(self.gamma) and 0.0 < self.gamma < 1.0),
+            "gamma",
+            "must be None or in (0, 1)",
+        )
+        _check(_finite(self.action_l2) and self.action_l2 >= 0, "action_l2", "must be >= 0")
+        _check(
+            self.replay_strategy in REPLAY_STRATEGIES,
+            "replay_strategy",
+            f"must be one of {REPLAY_STRATEGIES}",
+        )
+        _check(_is_int(self.replay_k) and self.replay_k >= 0, "replay_k", "must be an int >= 0")
+        _check(self.noise_type in NOISE_TYPES, "noise_type", f"must be one of {NOISE_TYPES}")
+        _check(_finite(self.noise_eps) and self.noise_eps >= 0, "noise_eps", "must be >= 0")
+        _check(
+            _finite(self.random_eps) and 0.0 <= self.random_eps <= 1.0,
+            "random_eps",
+            "must be in [0, 1]",
+        )
+        _check(
+            _finite(self.ou_theta) and 0.0 <= self.ou_theta <= 1.0, "ou_theta", "must be in [0, 1]"
+        )
+        _check(_finite(self.ou_sigma) and self.ou_sigma >= 0, "ou_sigma", "must be >= 0")
+
+    @property
+    def future_p(self) -> float:
+        """Probability that a sampled transition gets a relabelled goal."""
+        if self.replay_strategy == "none":
+            return 0.0
+        return 1.0 - 1.0 / (1.0 + self.replay_k)
+
+    @property
+    def episodes_per_cycle(self) -> int:
+        return self.num_envs * self.rollouts_per_cycle
+
+    def discount(self, episode_length: int) -> float:
+        """γ: the configured one, else 1 − 1/T."""
+        if self.gamma is not None:
+            return self.gamma
+        if episode_length < 2:
+            raise ValueError("gamma: None needs an episode_length >= 2 (γ = 1 - 1/T)")
+        return 1.0 - 1.0 / episode_length
+
+    def capacity_episodes(self, episode_length: int) -> int:
+        """Whole episodes that fit in buffer_size transitions; at least one cycle's worth."""
+        capacity = self.buffer_size // episode_length
+        if capacity < self.episodes_per_cycle:
+            raise ValueError(
+                f"buffer_size: {self.buffer_size} transitions hold {capacity} episodes of "
+                f"length {episode_length}, fewer than the {self.episodes_per_cycle} "
+                "(num_envs × rollouts_per_cycle) that one cycle inserts"
+            )
+        return capacity
+
+
+def _check(ok: bool, field: str, message: str) -> None:
+    if not ok:
+        raise ValueError(f"DDPGConfig.{field} {message}")
+
+
+def _is_int(value) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _finite(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def paper_config(**overrides) -> DDPGConfig:
+    """The paper's S2 hyper-parameters (DESIGN.md §2) on one worker with 2 envs."""
+    values = dict(
+        hidden_sizes=(256, 256, 256),
+        actor_lr=1e-4,
+        critic_lr=1e-4,
+        buffer_size=1_000_000,
+        polyak=0.96,
+        action_l2=1.0,
+        clip_obs=200.0,
+        gamma=0.98,
+        n_cycles=50,
+        num_envs=2,
+        rollouts_per_cycle=1,
+        n_batches=40,
+        batch_size=256,
+        n_test_rollouts=10,
+        random_eps=0.3,
+        noise_eps=0.2,
+        replay_strategy="future",
+        replay_k=4,
+    )
+    values.update(overrides)
+    return DDPGConfig(**values)
+
+
+def default_config(**overrides) -> DDPGConfig:
+    """Thousands of envs on one GPU; see the module docstring for the reasoning."""
+    values = dict(
+        hidden_sizes=(256, 256, 256),
+        actor_lr=1e-3,
+        critic_lr=1e-3,
+        buffer_size=20_000_000,
+        polyak=0.95,
+        target_update_every=40,
+        gamma=None,
+        n_cycles=10,
+        num_envs=4096,
+        rollouts_per_cycle=1,
+        n_batches=200,
+        batch_size=16384,
+        n_test_rollouts=1024,
+        random_eps=0.3,
+        noise_eps=0.2,
+        replay_strategy="future",
+        replay_k=4,
+    )
+    values.update(overrides)
+    return DDPGConfig(**values)
+
+
+PRESETS = {"paper": paper_config, "default": default_config}
+
+
+def preset(name: str, **overrides) -> DDPGConfig:
+    """``preset("paper", num_envs=8)``: a named preset with some fields replaced."""
+    if name not in PRESETS:
+        raise ValueError(f"preset: unknown name {name!r}, expected one of {sorted(PRESETS)}")
+    return PRESETS[name](**overrides)

@@ -1,0 +1,107 @@
+"""Actor μ(s, g) and critic Q(s, g, a) MLPs, with input normalisation.
+
+Both networks see ``concat(norm(observation), norm(goal))`` (the critic also
+the action, which needs no scaling since max_u = 1); weights are Glorot-uniform
+as in baselines (TF's xavier initializer), biases zero, activations ReLU.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+
+from ddpg_jax import normalizer as norm_lib
+from ddpg_jax.config import DDPGConfig
+
+
+def _dense(features: int) -> nn.Dense:
+    return nn.Dense(features, kernel_init=nn.initializers.glorot_uniform())
+
+
+class Actor(nn.Module):
+    """(..., in) -> (..., action_size) in [-1, 1] (tanh output)."""
+
+    hidden_sizes: Sequence[int]
+    action_size: int
+
+    @nn.compact
+    def __call__(self, x: jax.Array) -> jax.Array:
+        for width in self.hidden_sizes:
+            x = nn.relu(_dense(width)(x))
+        return jnp.tanh(_dense(self.action_size)(x))
+
+
+class Critic(nn.Module):
+    """(..., in), (..., action_size) -> (...,) linear Q-value."""
+
+    hidden_sizes: Sequence[int]
+
+    @nn.compact
+    def __call__(self, x: jax.Array, action: jax.Array) -> jax.Array:
+        x = jnp.concatenate([x, action], axis=-1)
+        for width in self.hidden_sizes:
+            x = nn.relu(_dense(width)(x))
+        return _dense(1)(x)[..., 0]
+
+
+@dataclasses.dataclass(frozen=True)
+class DDPGNetworks:
+    """The two modules plus the input pipeline they share; pure methods only."""
+
+    actor: Actor
+    critic: Critic
+    observation_size: int
+    goal_size: int
+    action_size: int
+    clip_obs: float
+    norm_clip: float
+
+    def init(self, key: jax.Array) -> tuple[dict, dict]:
+        """Returns (actor_params, critic_params)."""
+        actor_key, critic_key = jax.random.split(key)
+        x = jnp.zeros((1, self.observation_size + self.goal_size), jnp.float32)
+        action = jnp.zeros((1, self.action_size), jnp.float32)
+        actor_params = self.actor.init(actor_key, x)
+        critic_params = self.critic.init(critic_key, x, action)
+        return actor_params, critic_params
+
+    def inputs(self, normalizer, observation: jax.Array, goal: jax.Array) -> jax.Array:
+        """(..., obs), (..., goal) -> (..., obs + goal), clipped and normalised."""
+        return norm_lib.normalize(
+            normalizer, observation, goal, clip_obs=self.clip_obs, norm_clip=self.norm_clip
+        )
+
+    def policy(
+        self, actor_params, normalizer, observation: jax.Array, goal: jax.Array
+    ) -> jax.Array:
+        """Deterministic action μ(s, g): (..., obs), (..., goal) -> (..., action) in [-1, 1]."""
+        return self.actor.apply(actor_params, self.inputs(normalizer, observation, goal))
+
+    def q_value(
+        self,
+        critic_params,
+        normalizer,
+        observation: jax.Array,
+        goal: jax.Array,
+        action: jax.Array,
+    ) -> jax.Array:
+        """Q(s, g, a): (..., obs), (..., goal), (..., action) -> (...,)."""
+        return self.critic.apply(critic_params, self.inputs(normalizer, observation, goal), action)
+
+
+def make_networks(
+    observation_size: int, goal_size: int, action_size: int, config: DDPGConfig
+) -> DDPGNetworks:
+    return DDPGNetworks(
+        actor=Actor(hidden_sizes=config.hidden_sizes, action_size=action_size),
+        critic=Critic(hidden_sizes=config.hidden_sizes),
+        observation_size=observation_size,
+        goal_size=goal_size,
+        action_size=action_size,
+        clip_obs=config.clip_obs,
+        norm_clip=config.norm_clip,
+    )

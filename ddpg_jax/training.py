@@ -1,0 +1,275 @@
+"""The DDPG + HER learner: one explicit TrainState and one jitted epoch.
+
+An epoch is a lax.scan over n_cycles cycles; a cycle (baselines order):
+
+1. rollouts_per_cycle rollouts of num_envs envs with the exploring actor;
+2. insert their episodes into the HER buffer (unstable/non-finite ones are
+   kept out of sampling and counted);
+3. update the normaliser from HER-relabelled transitions of these episodes
+   (as many as they hold, T per episode);
+4. n_batches updates: sample + relabel, critic and actor gradients from the
+   same parameters, one Adam step each (a polyak step every
+   target_update_every updates, if set);
+5. one polyak step of the targets (when target_update_every is None).
+
+Nothing here hides a non-finite loss: epoch metrics carry the mean losses and
+a count of updates whose losses were not finite, for the caller to stop on.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import optax
+from flax import struct
+
+from ddpg_jax import her
+from ddpg_jax import normalizer as norm_lib
+from ddpg_jax import replay as replay_lib
+from ddpg_jax.config import DDPGConfig
+from ddpg_jax.exploration import make_explore
+from ddpg_jax.losses import make_losses
+from ddpg_jax.networks import DDPGNetworks, make_networks
+from ddpg_jax.rollout import make_rollout
+
+
+@struct.dataclass
+class TrainState:
+    """Everything the learner carries from one epoch to the next (arrays only)."""
+
+    actor_params: Any
+    critic_params: Any
+    target_actor_params: Any
+    target_critic_params: Any
+    actor_opt_state: Any
+    critic_opt_state: Any
+    normalizer: norm_lib.NormalizerState
+    replay: replay_lib.ReplayState
+    key: jax.Array  # raw uint32 (2,) PRNG key
+    episodes: jax.Array  # int32 (): env episodes collected (env steps = episodes · T)
+    updates: jax.Array  # int32 (): gradient updates done
+    cycles: jax.Array  # int32 ()
+    epochs: jax.Array  # int32 ()
+
+
+def env_steps(train_state: TrainState, episode_length: int) -> int:
+    """Env steps so far, as a Python int (an int32 counter would overflow past 2^31)."""
+    return int(train_state.episodes) * episode_length
+
+
+def networks_for(env, config: DDPGConfig) -> DDPGNetworks:
+    return make_networks(env.observation_size, env.goal_size, env.action_size, config)
+
+
+def make_optimizer(learning_rate: float, max_grad_norm: float | None):
+    adam = optax.adam(learning_rate)
+    if max_grad_norm is None:
+        return adam
+    return optax.chain(optax.clip_by_global_norm(max_grad_norm), adam)
+
+
+def polyak_update(target, online, polyak: float):
+    """target ← polyak · target + (1 − polyak) · online, leaf-wise."""
+    return optax.incremental_update(online, target, step_size=1.0 - polyak)
+
+
+def _raw_key(key: jax.Array) -> jax.Array:
+    if jnp.issubdtype(key.dtype, jax.dtypes.prng_key):
+        return jax.random.key_data(key)
+    return jnp.asarray(key, jnp.uint32)
+
+
+def init_train_state(key: jax.Array, env, config: DDPGConfig) -> TrainState:
+    """Fresh networks (targets equal to them), empty buffer, zero counters."""
+    key = _raw_key(key)
+    key, key_init = jax.random.split(key)
+    networks = networks_for(env, config)
+    actor_params, critic_params = networks.init(key_init)
+    spec = replay_lib.EpisodeSpec.from_env(env)
+    return TrainState(
+        actor_params=actor_params,
+        critic_params=critic_params,
+        target_actor_params=jax.tree.map(jnp.copy, actor_params),
+        target_critic_params=jax.tree.map(jnp.copy, critic_params),
+        actor_opt_state=make_optimizer(config.actor_lr, config.max_grad_norm).init(actor_params),
+        critic_opt_state=make_optimizer(config.critic_lr, config.max_grad_norm).init(critic_params),
+        normalizer=norm_lib.init_normalizer(env.observation_size, env.goal_size),
+        replay=replay_lib.init_replay(spec, config.capacity_episodes(env.episode_length)),
+        key=key,
+        # One array per counter: a donated state must not hold one buffer twice.
+        episodes=jnp.zeros((), jnp.int32),
+        updates=jnp.zeros((), jnp.int32),
+        cycles=jnp.zeros((), jnp.int32),
+        epochs=jnp.zeros((), jnp.int32),
+    )
+
+
+def _mean_metrics(prefix: str, metrics: dict) -> dict:
+    return {f"{prefix}/{name}": jnp.mean(value) for name, value in metrics.items()}
+
+
+def make_train_epoch(env, config: DDPGConfig, *, donate: bool = True) -> Callable:
+    """Returns the jitted ``train_epoch(train_state) -> (train_state, metrics)``.
+
+    With ``donate`` the input state's buffers are reused for the output: do not
+    touch the state passed in after the call. Metrics (float32 scalars):
+    rollout/<env metric> and rollout/return (means over the epoch's training
+    episodes, at the final step), loss/critic, loss/actor, q/data (mean Q(s, a)),
+    q/policy (mean Q(s, μ(s))), q/target (mean y), health/nonfinite_updates,
+    health/dropped_episodes, buffer/episodes, counters/env_steps,
+    counters/updates.
+    """
+    num_steps = env.episode_length
+    gamma = config.discount(num_steps)
+    config.capacity_episodes(num_steps)  # raises if one cycle does not fit the buffer
+    networks = networks_for(env, config)
+    critic_loss_fn, actor_loss_fn = make_losses(
+        networks, gamma=gamma, clip_target=config.clip_target, action_l2=config.action_l2
+    )
+    actor_opt = make_optimizer(config.actor_lr, config.max_grad_norm)
+    critic_opt = make_optimizer(config.critic_lr, config.max_grad_norm)
+    rollout = make_rollout(env, networks, make_explore(config))
+    new_episodes = config.episodes_per_cycle
+
+    def sample(key, episodes, batch_size):
+        return her.sample_transitions(
+            key,
+            episodes,
+            batch_size,
+            strategy=config.replay_strategy,
+            future_p=config.future_p,
+            compute_reward=env.compute_reward,
+        )
+
+    def collect(ts: TrainState, key):
+        """rollouts_per_cycle rollouts -> Episodes (R·N, ...), rollout metrics."""
+
+        def one(_, rollout_key):
+            result = rollout(ts.actor_params, ts.normalizer, rollout_key, config.num_envs)
+            return None, result
+
+        _, results = jax.lax.scan(one, None, jax.random.split(key, config.rollouts_per_cycle))
+        results = jax.tree.map(lambda x: x.reshape((new_episodes,) + x.shape[2:]), results)
+        metrics = _mean_metrics("rollout", results.final_metrics)
+        metrics["rollout/return"] = jnp.mean(results.episode_return)
+        metrics["health/dropped_episodes"] = new_episodes - jnp.sum(results.episodes.valid)
+        return results.episodes, metrics
+
+    def update_step(ts: TrainState, key, replay, normalizer):
+        batch = sample(key, replay.episodes, config.batch_size)
+        (c_loss, c_aux), c_grads = jax.value_and_grad(critic_loss_fn, has_aux=True)(
+            ts.critic_params, ts.target_actor_params, ts.target_critic_params, normalizer, batch
+        )
+        (a_loss, a_aux), a_grads = jax.value_and_grad(actor_loss_fn, has_aux=True)(
+            ts.actor_params, ts.critic_params, normalizer, batch
+        )
+        c_updates, critic_opt_state = critic_opt.update(
+            c_grads, ts.critic_opt_state, ts.critic_params
+        )
+        a_updates, actor_opt_state = actor_opt.update(a_grads, ts.actor_opt_state, ts.actor_params)
+        ts = ts.replace(
+            critic_params=optax.apply_updates(ts.critic_params, c_updates),
+            actor_params=optax.apply_updates(ts.actor_params, a_updates),
+            critic_opt_state=critic_opt_state,
+            actor_opt_state=actor_opt_state,
+            updates=ts.updates + 1,
+        )
+        if config.target_update_every is not None:
+            ts = _maybe_polyak(ts, ts.updates % config.target_update_every == 0, config.polyak)
+        metrics = {
+            "loss/critic": c_loss,
+            "loss/actor": a_loss,
+            "q/data": c_aux["q"],
+            "q/target": c_aux["target"],
+            "q/policy": a_aux["q_policy"],
+            "health/nonfinite_updates": 1.0
+            - (jnp.isfinite(c_loss) & jnp.isfinite(a_loss)).astype(jnp.float32),
+        }
+        return ts, metrics
+
+    def cycle(ts: TrainState, _):
+        key, key_collect, key_norm, key_updates = jax.random.split(ts.key, 4)
+        episodes, rollout_metrics = collect(ts, key_collect)
+        replay = replay_lib.insert(ts.replay, episodes)
+        norm_batch = sample(key_norm, episodes, new_episodes * num_steps)
+        normalizer = norm_lib.update_normalizer(
+            ts.normalizer,
+            norm_batch["observation"],
+            norm_batch["goal"],
+            clip_obs=config.clip_obs,
+            eps=config.norm_eps,
+            weights=norm_batch["valid"],
+        )
+        # The buffer is constant during the updates: closed over, not carried.
+        ts = ts.replace(
+            replay=None, normalizer=normalizer, key=key, episodes=ts.episodes + new_episodes
+        )
+        ts, update_metrics = jax.lax.scan(
+            functools.partial(update_step, replay=replay, normalizer=normalizer),
+            ts,
+            jax.random.split(key_updates, config.n_batches),
+        )
+        if config.target_update_every is None:
+            ts = _maybe_polyak(ts, True, config.polyak)
+        ts = ts.replace(replay=replay, cycles=ts.cycles + 1)
+        metrics = {**rollout_metrics, **{k: jnp.mean(v) for k, v in update_metrics.items()}}
+        metrics["health/nonfinite_updates"] = jnp.sum(update_metrics["health/nonfinite_updates"])
+        return ts, metrics
+
+    def train_epoch(ts: TrainState):
+        ts, per_cycle = jax.lax.scan(cycle, ts, None, length=config.n_cycles)
+        metrics = {k: jnp.mean(v) for k, v in per_cycle.items()}
+        for name in ("health/nonfinite_updates", "health/dropped_episodes"):
+            metrics[name] = jnp.sum(per_cycle[name])
+        metrics["buffer/episodes"] = ts.replay.size.astype(jnp.float32)
+        metrics["counters/env_steps"] = ts.episodes.astype(jnp.float32) * num_steps
+        metrics["counters/updates"] = ts.updates.astype(jnp.float32)
+        return ts.replace(epochs=ts.epochs + 1), metrics
+
+    return jax.jit(train_epoch, donate_argnums=(0,) if donate else ())
+
+
+def _maybe_polyak(ts: TrainState, do, polyak: float) -> TrainState:
+    def step(target, online):
+        return jnp.where(do, polyak_update(target, online, polyak), target)
+
+    return ts.replace(
+        target_actor_params=jax.tree.map(step, ts.target_actor_params, ts.actor_params),
+        target_critic_params=jax.tree.map(step, ts.target_critic_params, ts.critic_params),
+    )
+
+
+def make_evaluate(
+    env, config: DDPGConfig, num_episodes: int | None = None, num_envs: int | None = None
+) -> Callable:
+    """Returns jitted ``evaluate(actor_params, normalizer, key) -> metrics``.
+
+    Runs ``num_episodes`` (default config.n_test_rollouts) episodes of the
+    deterministic policy, ``num_envs`` (default all of them) at a time.
+    Metrics: the mean of every env metric at the final step (is_success, ...),
+    the mean return, and ``episodes`` (float32).
+    """
+    num_episodes = config.n_test_rollouts if num_episodes is None else num_episodes
+    num_envs = num_episodes if num_envs is None else num_envs
+    if num_episodes % num_envs:
+        raise ValueError(f"num_envs: {num_envs} does not divide num_episodes {num_episodes}")
+    rollout = make_rollout(env, networks_for(env, config), explore=None)
+
+    def evaluate(actor_params, normalizer, key):
+        def chunk(_, chunk_key):
+            result = rollout(actor_params, normalizer, chunk_key, num_envs)
+            return None, (result.final_metrics, result.episode_return)
+
+        _, (final_metrics, returns) = jax.lax.scan(
+            chunk, None, jax.random.split(key, num_episodes // num_envs)
+        )
+        metrics = {name: jnp.mean(value) for name, value in final_metrics.items()}
+        metrics["return"] = jnp.mean(returns)
+        metrics["episodes"] = jnp.float32(num_episodes)
+        return metrics
+
+    return jax.jit(evaluate)
