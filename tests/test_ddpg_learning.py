@@ -1,0 +1,183 @@
+"""End to end on PointReach: HER learns fast, no-HER does not, one trace per session.
+
+Each jitted function is compiled once per module (module-scoped fixtures).
+"""
+
+import dataclasses
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from ddpg_jax.config import DDPGConfig
+from ddpg_jax.point_env import PointReach
+from ddpg_jax.training import env_steps, init_train_state, make_evaluate, make_train_epoch
+
+pytestmark = pytest.mark.slow
+
+EPOCHS = 30
+LEARN = DDPGConfig(
+    hidden_sizes=(64, 64),
+    actor_lr=1e-3,
+    critic_lr=1e-3,
+    polyak=0.9,
+    batch_size=256,
+    n_batches=20,
+    n_cycles=5,
+    num_envs=16,
+    buffer_size=100_000,
+    n_test_rollouts=1000,
+)
+
+
+class CountingPointReach(PointReach):
+    """Counts Python executions of reset, i.e. traces of the functions that call it."""
+
+    traces = 0
+
+    def reset(self, key):
+        self.traces += 1
+        return super().reset(key)
+
+
+def run(strategy: str, seed: int = 0) -> dict:
+    start = time.perf_counter()
+    env = CountingPointReach()
+    config = dataclasses.replace(LEARN, replay_strategy=strategy)
+    state = init_train_state(jax.random.PRNGKey(seed), env, config)
+    train_epoch = make_train_epoch(env, config)
+    traces = [env.traces]
+    metrics = []
+    for _ in range(EPOCHS):
+        state, m = train_epoch(state)
+        metrics.append(jax.device_get(m))
+        traces.append(env.traces)
+    evaluate = make_evaluate(env, config)
+    result = jax.device_get(evaluate(state.actor_params, state.normalizer, jax.random.PRNGKey(99)))
+    return dict(
+        env=env,
+        config=config,
+        state=state,
+        metrics=metrics,
+        eval=result,
+        traces=traces,
+        cache_size=train_epoch._cache_size(),
+        seconds=time.perf_counter() - start,
+    )
+
+
+@pytest.fixture(scope="module")
+def her_run():
+    return run("future")
+
+
+@pytest.fixture(scope="module")
+def no_her_run():
+    return run("none")
+
+
+def test_her_reaches_90_percent_within_60_seconds(her_run):
+    assert her_run["eval"]["is_success"] >= 0.9, her_run["eval"]
+    assert her_run["seconds"] <= 60.0
+    assert her_run["eval"]["episodes"] == 1000
+
+
+def test_without_her_it_does_clearly_worse_in_the_same_budget(her_run, no_her_run):
+    success = no_her_run["eval"]["is_success"]
+    assert success <= 0.3 and success <= her_run["eval"]["is_success"] - 0.5
+
+
+def test_train_epoch_traces_once(her_run):
+    traces = her_run["traces"]
+    assert traces[1] > traces[0]  # the first call traced
+    assert traces[-1] == traces[1]  # later epochs reused it
+    assert her_run["cache_size"] == 1
+
+
+def test_epoch_metrics_and_counters(her_run):
+    config, state, env = her_run["config"], her_run["state"], her_run["env"]
+    last = her_run["metrics"][-1]
+    for key in (
+        "rollout/is_success",
+        "rollout/return",
+        "loss/critic",
+        "loss/actor",
+        "q/data",
+        "q/policy",
+        "q/target",
+        "health/nonfinite_updates",
+        "health/dropped_episodes",
+        "buffer/episodes",
+        "counters/env_steps",
+        "counters/updates",
+    ):
+        assert np.isfinite(last[key]), key
+    episodes = EPOCHS * config.n_cycles * config.num_envs
+    assert int(state.episodes) == episodes and int(state.epochs) == EPOCHS
+    assert env_steps(state, env.episode_length) == episodes * env.episode_length
+    assert last["counters/env_steps"] == episodes * env.episode_length
+    assert int(state.updates) == EPOCHS * config.n_cycles * config.n_batches
+    assert int(state.replay.size) == episodes == last["buffer/episodes"]
+    assert last["health/nonfinite_updates"] == 0 and last["health/dropped_episodes"] == 0
+    # Sparse rewards in {-1, 0} and clipped targets keep Q in [-1/(1-γ), 0].
+    assert -1 / (1 - config.discount(env.episode_length)) <= last["q/policy"] <= 0
+    assert last["rollout/is_success"] > her_run["metrics"][0]["rollout/is_success"]
+
+
+SMALL = DDPGConfig(
+    hidden_sizes=(16,),
+    batch_size=32,
+    n_batches=3,
+    n_cycles=2,
+    num_envs=8,
+    rollouts_per_cycle=2,
+    buffer_size=8 * 40,  # 40 episodes: wraps in the second epoch, not a multiple of 16
+    target_update_every=2,
+    noise_type="ou",
+    n_test_rollouts=16,
+)
+
+
+@pytest.fixture(scope="module")
+def unstable_setup():
+    env = PointReach(episode_length=8, unstable_prob=0.4)
+    state = init_train_state(jax.random.PRNGKey(3), env, SMALL)
+    return env, make_train_epoch(env, SMALL), state
+
+
+def test_unstable_episodes_are_dropped_counted_and_never_poison(unstable_setup):
+    env, train_epoch, state = unstable_setup
+    state, metrics = train_epoch(state)
+    valid = np.asarray(state.replay.episodes.valid)
+    inserted = SMALL.n_cycles * SMALL.episodes_per_cycle
+    dropped = metrics["health/dropped_episodes"]
+    assert 0 < dropped < inserted and dropped == inserted - valid.sum()
+    assert 0 < metrics["rollout/physics_unstable"] < 1
+    for leaf in jax.tree.leaves((state.replay, state.normalizer, state.critic_params)):
+        assert np.all(np.isfinite(np.asarray(leaf, np.float64)))
+    assert np.isfinite(metrics["loss/critic"]) and metrics["health/nonfinite_updates"] == 0
+    # The targets moved (polyak every 2 updates) but still differ from the online nets.
+    first_kernel = jax.tree.leaves(state.target_critic_params)[0]
+    assert not np.allclose(first_kernel, jax.tree.leaves(state.critic_params)[0])
+
+    # Second epoch: the ring wraps (64 episodes into 40 slots).
+    state, _ = train_epoch(state)
+    assert int(state.replay.size) == 40 and int(state.replay.insert_pos) == 64 % 40
+
+    evaluate = make_evaluate(env, SMALL, num_episodes=32, num_envs=16)
+    result = evaluate(state.actor_params, state.normalizer, jax.random.PRNGKey(0))
+    assert result["episodes"] == 32 and 0 <= result["physics_unstable"] <= 1
+
+
+def test_nonfinite_losses_are_exposed(unstable_setup):
+    _, train_epoch, _ = unstable_setup
+    env = unstable_setup[0]
+    state = init_train_state(jax.random.PRNGKey(4), env, SMALL)
+    state = state.replace(
+        critic_params=jax.tree.map(lambda x: jnp.full_like(x, jnp.nan), state.critic_params)
+    )
+    _, metrics = train_epoch(state)
+    assert np.isnan(metrics["loss/critic"])
+    assert metrics["health/nonfinite_updates"] == SMALL.n_cycles * SMALL.n_batches

@@ -1,0 +1,80 @@
+"""PointReach follows the env protocol; rollouts store episodes with the right layout."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from ddpg_jax import normalizer as norm_lib
+from ddpg_jax.config import DDPGConfig
+from ddpg_jax.exploration import make_explore
+from ddpg_jax.networks import make_networks
+from ddpg_jax.point_env import PointReach
+from ddpg_jax.rollout import make_rollout
+
+T, N = 8, 64
+
+
+def test_point_reach_protocol():
+    env = PointReach(dim=3, episode_length=T, action_cost=0.1)
+    state = jax.jit(env.reset)(jax.random.PRNGKey(0))
+    assert set(state.obs) == {"observation", "achieved_goal", "desired_goal"}
+    assert state.obs["observation"].shape == (env.observation_size,)
+    assert state.obs["desired_goal"].shape == (env.goal_size,)
+    assert state.reward.dtype == jnp.float32 and state.done.dtype == jnp.float32
+    assert "is_success" in state.metrics and "physics_unstable" not in state.metrics
+    step = jax.jit(env.step)
+    action = jnp.asarray([1.0, -0.5, 3.0])
+    for i in range(T):
+        previous = state
+        state = step(state, action)
+        assert int(state.info["step"]) == i + 1
+        assert float(state.done) == (1.0 if i == T - 1 else 0.0)
+    moved = np.clip(previous.obs["observation"] + 0.2 * np.clip(action, -1, 1), -1, 1)
+    np.testing.assert_allclose(state.obs["observation"], moved, rtol=1e-6)
+    reward = env.compute_reward(
+        state.obs["achieved_goal"], state.obs["desired_goal"], state.info["reward_info"]
+    )
+    np.testing.assert_allclose(state.reward, reward)
+    np.testing.assert_allclose(state.info["reward_info"]["action_sq"], 1 + 0.25 + 1)
+    # compute_reward broadcasts over leading dims.
+    ag = jnp.zeros((4, 5, 3))
+    assert env.compute_reward(ag, ag + 1, {"action_sq": jnp.zeros((4, 5))}).shape == (4, 5)
+
+
+@pytest.fixture(scope="module")
+def rollout_result():
+    env = PointReach(dim=2, episode_length=T, action_cost=0.3, unstable_prob=0.3)
+    config = DDPGConfig(hidden_sizes=(8,), noise_type="ou", random_eps=0.5)
+    networks = make_networks(2, 2, 2, config)
+    actor, _ = networks.init(jax.random.PRNGKey(0))
+    rollout = jax.jit(make_rollout(env, networks, make_explore(config)), static_argnums=3)
+    result = rollout(actor, norm_lib.init_normalizer(2, 2), jax.random.PRNGKey(1), N)
+    return env, jax.tree.map(np.asarray, result)
+
+
+def test_rollout_layout_and_rewards(rollout_result):
+    env, result = rollout_result
+    eps = result.episodes
+    assert eps.observation.shape == (N, T + 1, 2) and eps.achieved_goal.shape == (N, T + 1, 2)
+    assert eps.desired_goal.shape == (N, T, 2) and eps.action.shape == (N, T, 2)
+    assert eps.reward_info["action_sq"].shape == (N, T)
+    ok = eps.valid > 0
+    # Point mass: s_{t+1} = clip(s_t + 0.2 a_t), so s and a are aligned as documented.
+    moved = np.clip(eps.observation[:, :-1] + 0.2 * eps.action, -1, 1)
+    np.testing.assert_allclose(eps.observation[ok, 1:], moved[ok], rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(eps.reward_info["action_sq"], np.sum(eps.action**2, -1), rtol=1e-5)
+    # Rewards recomputed from the stored episode sum to the env's own return.
+    recomputed = env.compute_reward(
+        eps.achieved_goal[:, 1:], eps.desired_goal, eps.reward_info
+    ).sum(axis=1)
+    np.testing.assert_allclose(recomputed[ok], result.episode_return[ok], rtol=1e-5)
+    assert np.all(np.abs(eps.action[ok]) <= 1)
+
+
+def test_rollout_marks_unstable_episodes_invalid(rollout_result):
+    _, result = rollout_result
+    unstable = result.final_metrics["physics_unstable"] > 0
+    assert 0 < unstable.sum() < N
+    np.testing.assert_array_equal(result.episodes.valid, (~unstable).astype(np.float32))
+    assert np.all(np.isnan(result.episodes.observation[unstable, -1]))
