@@ -19,7 +19,6 @@ import sys
 import time
 
 import jax
-import jax.numpy as jnp
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from mjx_fetch import EnvConfig, FetchPickAndPlace  # noqa: E402
@@ -85,7 +84,7 @@ def measure_reference(seconds: float, workers: int) -> dict:
                 env.reset()
         rate = n / (time.perf_counter() - t0)
     else:
-        venv = gym.vector.AsyncVectorEnv([_reference_worker_env] * workers)
+        venv = gym.vector.AsyncVectorEnv([_reference_worker_env] * workers, context="spawn")
         venv.reset(seed=0)
         n, t0 = 0, time.perf_counter()
         while time.perf_counter() - t0 < seconds:
@@ -109,12 +108,12 @@ def main(argv=None):
     if any(n < 1 for n in args.envs) or args.steps < 1 or args.repeats < 1:
         p.error("--envs, --steps and --repeats must be positive")
 
-    print(f"jax {jax.__version__} on {jax.devices()[0].device_kind}", flush=True)
     rows = []
-    if args.reference_seconds > 0:
+    if args.reference_seconds > 0:  # first, before this process starts a JAX runtime
         for workers in (1, args.reference_workers):
             rows.append(measure_reference(args.reference_seconds, workers))
             print(rows[-1], flush=True)
+    print(f"jax {jax.__version__} on {jax.devices()[0].device_kind}", flush=True)
     for scenario in args.scenarios:
         for n in args.envs:
             rows.append(measure_mjx(scenario, n, args.steps, args.repeats))
@@ -142,5 +141,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    jnp.zeros(())  # initialise the backend before timing
     main()

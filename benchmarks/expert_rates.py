@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import os
 import sys
 import time
@@ -57,10 +58,11 @@ def mjx_rates(config: EnvConfig, episodes: int, seed: int) -> dict:
 
 def _reference_chunk(args) -> list[float]:
     seed, n = args
+    jax.config.update("jax_platforms", "cpu")  # workers must not grab the GPU
     from mjx_fetch.reference import make_reference_env
 
     env = make_reference_env(episode_length=100)
-    act = jax.jit(expert_action, backend="cpu")
+    act = jax.jit(expert_action)
     out = []
     for i in range(n):
         obs, _ = env.reset(seed=seed * 100_000 + i)
@@ -75,7 +77,8 @@ def _reference_chunk(args) -> list[float]:
 def reference_rate(episodes: int, workers: int) -> dict:
     chunks = [(w, len(part)) for w, part in enumerate(np.array_split(np.arange(episodes), workers))]
     t0 = time.perf_counter()
-    with ProcessPoolExecutor(workers) as pool:
+    # spawn, not fork: the parent has a running JAX runtime.
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         results = [x for chunk in pool.map(_reference_chunk, chunks) for x in chunk]
     return {
         "backend": "gymnasium",
@@ -99,20 +102,26 @@ def main(argv=None):
         action="append",
         help="S2 obstacle height range(s) to try (repeatable)",
     )
+    p.add_argument(
+        "--obstacle-radius",
+        type=float,
+        nargs="+",
+        default=[None],
+        help="S2 obstacle radii to try with each height range",
+    )
+    p.add_argument("--skip-s1", action="store_true")
     p.add_argument("--out")
     args = p.parse_args(argv)
-    rows = [mjx_rates(EnvConfig(scenario="s1"), args.episodes, args.seed)]
-    print(rows[-1], flush=True)
-    for z in args.obstacle_z or [None]:
-        cfg = (
-            EnvConfig(scenario="s2")
-            if z is None
-            else EnvConfig(scenario="s2", obstacle_z_range=tuple(z))
-        )
-        rows.append(
-            {**mjx_rates(cfg, args.episodes, args.seed), "obstacle_z": cfg.obstacle_z_range}
-        )
+    rows = []
+    if not args.skip_s1:
+        rows.append(mjx_rates(EnvConfig(scenario="s1"), args.episodes, args.seed))
         print(rows[-1], flush=True)
+    for z in args.obstacle_z or [EnvConfig.obstacle_z_range]:
+        for radius in args.obstacle_radius:
+            cfg = EnvConfig(scenario="s2", obstacle_z_range=tuple(z), obstacle_radius=radius)
+            row = mjx_rates(cfg, args.episodes, args.seed)
+            rows.append({**row, "obstacle_z": cfg.obstacle_z_range, "radius": radius})
+            print(rows[-1], flush=True)
     if args.reference_episodes > 0:
         rows.append(reference_rate(args.reference_episodes, args.workers))
         print(rows[-1], flush=True)
@@ -124,7 +133,7 @@ def main(argv=None):
     for r in rows:
         col = f"{100 * r['collided']:.1f}" if "collided" in r else "-"
         fail = f"{100 * r['failed_to_reach']:.1f}" if "failed_to_reach" in r else "-"
-        extra = f" (z {r['obstacle_z']})" if "obstacle_z" in r else ""
+        extra = f" (z {r['obstacle_z']}, r {r['radius']})" if "obstacle_z" in r else ""
         print(
             f"| {r['backend']} | {r['scenario']}{extra} | {r['episodes']} | "
             f"{100 * r['success']:.1f} | {col} | {fail} |"

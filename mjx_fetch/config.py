@@ -51,6 +51,7 @@ class EnvConfig:
     obstacle_y_half_span: float = 0.25
     obstacle_z_range: tuple[float, float] = (0.45, 0.62)
     obstacle_speed_range: tuple[float, float] = (0.10, 0.30)  # m/s
+    obstacle_radius: float | None = None  # sphere radius; None keeps the XML's 0.05
 
     # Physics. control_dt / timestep substeps per action; None keeps the XML's.
     control_dt: float = 0.04
@@ -98,6 +99,8 @@ class EnvConfig:
                 raise ValueError(
                     f"timestep must divide control_dt={self.control_dt}, got {self.timestep!r}"
                 )
+        if self.obstacle_radius is not None:
+            _positive("obstacle_radius", self.obstacle_radius)
         for name in ("solver_iterations", "solver_ls_iterations"):
             value = getattr(self, name)
             if value is not None and (not isinstance(value, int) or value < 1):

@@ -349,6 +349,10 @@ def _load_model(config: EnvConfig, xml_path: Path) -> mujoco.MjModel:
             if geom.get("name") == "obstacle":
                 geom.set("contype", "0")
                 geom.set("conaffinity", "0")
+    if config.obstacle_radius is not None:
+        for geom in root.iter("geom"):
+            if geom.get("name") == "obstacle":
+                geom.set("size", str(config.obstacle_radius))
     model = mujoco.MjModel.from_xml_string(ET.tostring(root, encoding="unicode"))
     if config.timestep is not None:
         model.opt.timestep = config.timestep
