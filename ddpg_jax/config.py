@@ -56,8 +56,14 @@ class DDPGConfig:
     target_update_every: int | None = None
     # Discount; None: 1 − 1/T (baselines), T the env's episode length.
     gamma: float | None = None
-    # Clip critic targets to [−1/(1−γ), 0] (baselines); valid only for rewards ≤ 0.
+    # Clip critic targets to [reward_min, reward_max] / (1 − γ), the range of any
+    # return of such rewards (baselines: [−1/(1−γ), 0] for rewards in [−1, 0]).
     clip_target: bool = True
+    # Bounds of one step's reward, for clip_target; None leaves that side open.
+    # train.py sets them from the env (mjx_fetch.rewards.reward_range: sparse S2
+    # rewards reach −2 per step).
+    reward_min: float | None = -1.0
+    reward_max: float | None = 0.0
     # Weight of mean(μ(s)²) in the actor loss.
     action_l2: float = 1.0
 
@@ -119,6 +125,14 @@ class DDPGConfig:
             "must be None or in (0, 1)",
         )
         _check(_finite(self.action_l2) and self.action_l2 >= 0, "action_l2", "must be >= 0")
+        for name in ("reward_min", "reward_max"):
+            value = getattr(self, name)
+            _check(value is None or _finite(value), name, "must be None or a finite number")
+        _check(
+            self.reward_min is None or self.reward_max is None or self.reward_min < self.reward_max,
+            "reward_min",
+            "must be below reward_max",
+        )
         _check(
             self.replay_strategy in REPLAY_STRATEGIES,
             "replay_strategy",
@@ -155,6 +169,13 @@ class DDPGConfig:
         if episode_length < 2:
             raise ValueError("gamma: None needs an episode_length >= 2 (γ = 1 - 1/T)")
         return 1.0 - 1.0 / episode_length
+
+    def target_bounds(self, episode_length: int) -> tuple[float, float]:
+        """[reward_min, reward_max] / (1 − γ), ±inf where a bound is None."""
+        horizon = 1.0 / (1.0 - self.discount(episode_length))
+        low = -math.inf if self.reward_min is None else self.reward_min * horizon
+        high = math.inf if self.reward_max is None else self.reward_max * horizon
+        return low, high
 
     def capacity_episodes(self, episode_length: int) -> int:
         """Whole episodes that fit in buffer_size transitions; at least one cycle's worth."""

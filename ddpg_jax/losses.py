@@ -1,8 +1,8 @@
 """DDPG losses as pure functions of parameters and a transition batch.
 
 Critic: mean((Q(s, g, a) − y)²), y = r + γ Q'(s', g, μ'(s', g)), y held
-constant, clipped to [−1/(1−γ), 0] when ``clip_target`` (baselines, rewards ≤ 0),
-and no done mask: episodes end by time limit only, so s' is never terminal.
+constant, clipped when ``clip_target`` to ``target_bounds`` (default [−1/(1−γ), 0],
+baselines' range for rewards in [−1, 0]), and no done mask: episodes end by time limit only, so s' is never terminal.
 Actor: −mean(Q(s, g, μ(s, g))) + action_l2 · mean(μ(s, g)²) (max_u = 1).
 
 Batches are the dicts of her.sample_transitions: observation (B, obs),
@@ -28,8 +28,9 @@ def critic_target(
     networks: DDPGNetworks,
     gamma: float,
     clip_target: bool,
+    target_bounds: tuple[float, float] | None = None,
 ) -> jax.Array:
-    """y (B,), without gradient."""
+    """y (B,), without gradient; ``target_bounds`` (low, high), None: (−1/(1−γ), 0)."""
     next_action = networks.policy(
         target_actor_params, normalizer, batch["next_observation"], batch["goal"]
     )
@@ -38,7 +39,8 @@ def critic_target(
     )
     target = batch["reward"] + gamma * next_q
     if clip_target:
-        target = jnp.clip(target, -1.0 / (1.0 - gamma), 0.0)
+        low, high = (-1.0 / (1.0 - gamma), 0.0) if target_bounds is None else target_bounds
+        target = jnp.clip(target, low, high)
     return jax.lax.stop_gradient(target)
 
 
@@ -52,6 +54,7 @@ def critic_loss(
     networks: DDPGNetworks,
     gamma: float,
     clip_target: bool,
+    target_bounds: tuple[float, float] | None = None,
 ) -> tuple[jax.Array, dict]:
     """Returns (loss, {"q": mean Q(s, a), "target": mean y})."""
     target = critic_target(
@@ -62,6 +65,7 @@ def critic_loss(
         networks=networks,
         gamma=gamma,
         clip_target=clip_target,
+        target_bounds=target_bounds,
     )
     q = networks.q_value(
         critic_params, normalizer, batch["observation"], batch["goal"], batch["action"]
@@ -87,7 +91,12 @@ def actor_loss(
 
 
 def make_losses(
-    networks: DDPGNetworks, *, gamma: float, clip_target: bool, action_l2: float
+    networks: DDPGNetworks,
+    *,
+    gamma: float,
+    clip_target: bool,
+    action_l2: float,
+    target_bounds: tuple[float, float] | None = None,
 ) -> tuple[Callable, Callable]:
     """(critic_loss_fn, actor_loss_fn) with the hyper-parameters bound (brax's make_losses)."""
 
@@ -101,6 +110,7 @@ def make_losses(
             networks=networks,
             gamma=gamma,
             clip_target=clip_target,
+            target_bounds=target_bounds,
         )
 
     def actor_loss_fn(actor_params, critic_params, normalizer, batch):

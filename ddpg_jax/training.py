@@ -128,7 +128,11 @@ def make_train_epoch(env, config: DDPGConfig, *, donate: bool = True) -> Callabl
     config.capacity_episodes(num_steps)  # raises if one cycle does not fit the buffer
     networks = networks_for(env, config)
     critic_loss_fn, actor_loss_fn = make_losses(
-        networks, gamma=gamma, clip_target=config.clip_target, action_l2=config.action_l2
+        networks,
+        gamma=gamma,
+        clip_target=config.clip_target,
+        action_l2=config.action_l2,
+        target_bounds=config.target_bounds(num_steps),
     )
     actor_opt = make_optimizer(config.actor_lr, config.max_grad_norm)
     critic_opt = make_optimizer(config.critic_lr, config.max_grad_norm)
