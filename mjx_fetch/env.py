@@ -142,9 +142,14 @@ class FetchPickAndPlace:
     def reset(self, key: jax.Array) -> State:
         """A fresh episode: block, target and (S2) obstacle sampled from ``key``."""
         k_block, k_goal, k_obstacle = jax.random.split(key, 3)
-        block_xy = self._sample_block_xy(k_block)
-        goal = self._sample_goal(k_goal)
-        obstacle = self._sample_obstacle(k_obstacle)
+        return self.reset_to(k_obstacle, self._sample_block_xy(k_block), self._sample_goal(k_goal))
+
+    def reset_to(self, key: jax.Array, block_xy: jax.Array, goal: jax.Array) -> State:
+        """An episode with the block at ``block_xy`` (2,) on the table and the target at
+        ``goal`` (3,); ``key`` samples the obstacle. Used for parity with the reference."""
+        block_xy = jnp.asarray(block_xy, jnp.float32)
+        goal = jnp.asarray(goal, jnp.float32)
+        obstacle = self._sample_obstacle(key)
         d0 = self._data0
         qpos = d0.qpos.at[self._block_qadr : self._block_qadr + 2].set(block_xy)
         mocap_pos = (

@@ -12,7 +12,7 @@ import jax.numpy as jnp
 GAIN = 10.0  # action per metre of position error (saturates at 2 cm)
 HOVER = 0.05  # approach height above the block, m
 ALIGNED_XY = 0.012  # gripper above the block when closer than this in (x, y)
-AT_BLOCK_Z = 0.012  # gripper low enough to grasp
+AT_BLOCK_Z = 0.015  # gripper low enough to grasp
 OPEN = 0.09  # finger opening (sum of both) that counts as open
 
 
@@ -26,14 +26,13 @@ def expert_action(observation: jnp.ndarray, desired_goal: jnp.ndarray, action_si
     grip = observation[..., 0:3]
     rel = observation[..., 6:9]  # block - gripper
     opening = observation[..., 9] + observation[..., 10]
-    finger_vel = jnp.abs(observation[..., 23]) + jnp.abs(observation[..., 24])
     block = grip + rel
 
     aligned = jnp.linalg.norm(rel[..., :2], axis=-1) < ALIGNED_XY
     low = jnp.abs(rel[..., 2]) < AT_BLOCK_Z
-    near = jnp.linalg.norm(rel, axis=-1) < 0.02
-    # Fingers closed on the block: opening about the block width, at rest.
-    holding = near & (opening < 0.06) & (opening > 0.03) & (finger_vel < 1e-3)
+    near = jnp.linalg.norm(rel, axis=-1) < 0.03
+    # Fingers closed on the block: opening about the block's width (0.048).
+    holding = near & (opening < 0.056) & (opening > 0.03)
     is_open = opening > OPEN
 
     hover = block + jnp.array([0.0, 0.0, HOVER])

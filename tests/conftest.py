@@ -1,0 +1,50 @@
+"""Shared fixtures. MJX compiles slowly on CPU (~30 s a function), so every
+jitted env function is built once per session, for one batch size, and all
+tests reuse it."""
+
+from __future__ import annotations
+
+import functools
+import os
+
+import jax
+import pytest
+
+os.environ.setdefault("MUJOCO_GL", "disable")
+# Reuses compiled executables across sessions on the same machine.
+jax.config.update(
+    "jax_compilation_cache_dir", os.path.join(os.path.dirname(__file__), "..", ".jax_cache")
+)
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 5.0)
+
+BATCH = 2  # every batched env test uses this many envs
+
+
+class Jitted:
+    """An env with its vmapped reset/reset_to/step compiled once for BATCH envs."""
+
+    def __init__(self, env):
+        self.env = env
+        self.reset = jax.jit(jax.vmap(env.reset))
+        self.reset_to = jax.jit(jax.vmap(env.reset_to))
+        self.step = jax.jit(jax.vmap(env.step))
+
+    def keys(self, seed: int):
+        return jax.random.split(jax.random.PRNGKey(seed), BATCH)
+
+
+@functools.cache
+def _jitted(scenario: str) -> Jitted:
+    from mjx_fetch import EnvConfig, FetchPickAndPlace
+
+    return Jitted(FetchPickAndPlace(EnvConfig(scenario=scenario)))
+
+
+@pytest.fixture(scope="session")
+def s1():
+    return _jitted("s1")
+
+
+@pytest.fixture(scope="session")
+def s2():
+    return _jitted("s2")

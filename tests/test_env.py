@@ -1,0 +1,261 @@
+"""The MJX env: shapes, sampling ranges, obstacle motion, rewards, flags, purity."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from conftest import BATCH
+
+from mjx_fetch import EnvConfig, FetchPickAndPlace, compute_reward, expert_action
+from mjx_fetch.rewards import NO_OBSTACLE_DISTANCE
+
+T = 100
+
+
+def _host(state):
+    return jax.tree.map(
+        np.asarray, (state.obs, state.metrics, state.info, state.reward, state.done)
+    )
+
+
+@pytest.fixture(scope="module")
+def s2_episode(s2):
+    """A full S2 episode of uniform random actions; env 0 gets a NaN action at step 10."""
+    state = s2.reset(s2.keys(0))
+    trace = [_host(state)]
+    keys = jax.random.split(jax.random.PRNGKey(1), T)
+    for t in range(T):
+        a = jax.random.uniform(keys[t], (BATCH, s2.env.action_size), minval=-1.5, maxval=1.5)
+        if t == 10:
+            a = a.at[0, 1].set(jnp.nan)
+        state = s2.step(state, a)
+        trace.append(_host(state))
+    return trace
+
+
+def test_shapes_and_dtypes(s1, s2, s2_episode):
+    assert (s1.env.observation_size, s2.env.observation_size) == (25, 34)
+    assert s1.env.action_size == 4 and s1.env.goal_size == 3 and s1.env.episode_length == T
+    obs, metrics, info, reward, done = s2_episode[-1]
+    assert obs["observation"].shape == (BATCH, 34) and obs["observation"].dtype == np.float32
+    for k in ("achieved_goal", "desired_goal"):
+        assert obs[k].shape == (BATCH, 3) and obs[k].dtype == np.float32
+    assert reward.shape == done.shape == (BATCH,)
+    assert {"is_success", "failed_to_reach", "collided", "physics_unstable"} <= set(metrics)
+    s1_state = s1.reset(s1.keys(0))
+    assert s1_state.obs["observation"].shape == (BATCH, 25)
+    # Reference layout: [3:6] is the block = achieved goal, [6:9] block - gripper.
+    o = np.asarray(s1_state.obs["observation"])
+    np.testing.assert_allclose(o[:, 3:6], np.asarray(s1_state.obs["achieved_goal"]))
+    np.testing.assert_allclose(o[:, 6:9], o[:, 3:6] - o[:, 0:3], atol=1e-6)
+
+
+def test_random_episode_stays_finite_and_consistent(s2, s2_episode):
+    for t, (obs, metrics, info, reward, done) in enumerate(s2_episode):
+        for k, v in obs.items():
+            assert np.isfinite(v).all(), (t, k)
+        assert (metrics["physics_unstable"] == 0).all()
+        assert (done == float(t >= T)).all(), t
+        np.testing.assert_array_equal(obs["desired_goal"], s2_episode[0][0]["desired_goal"])
+        expected = s2.env.compute_reward(
+            obs["achieved_goal"], obs["desired_goal"], info["reward_info"]
+        )
+        np.testing.assert_allclose(reward, expected)
+        outcome = metrics["is_success"] + metrics["failed_to_reach"] + metrics["collided"]
+        np.testing.assert_allclose(outcome, 1.0)
+    final_metrics = s2_episode[-1][1]
+    # The NaN action of env 0 was replaced and counted; env 1 had none.
+    np.testing.assert_array_equal(final_metrics["nonfinite_action"], [1.0, 0.0])
+
+
+def test_obstacle_moves_every_step_within_bounds(s2, s2_episode):
+    env = s2.env
+    lo, hi = env._obstacle_y_bounds()
+    pos = np.stack([s[2]["obstacle"]["pos"] for s in s2_episode])  # (T+1, B, 3)
+    vel = np.stack([s[2]["obstacle"]["vel"] for s in s2_episode])
+    assert (pos[..., 1] >= lo - 1e-6).all() and (pos[..., 1] <= hi + 1e-6).all()
+    np.testing.assert_allclose(pos[..., 0], pos[:1, :, 0].repeat(T + 1, 0))  # x fixed
+    np.testing.assert_allclose(pos[..., 2], pos[:1, :, 2].repeat(T + 1, 0))  # z fixed
+    dy = np.abs(np.diff(pos[..., 1], axis=0))
+    assert (dy > 0).all(), "the obstacle must move every step"
+    speed = np.abs(vel[0, :, 1])
+    assert (dy <= speed * env.dt + 1e-6).all()
+    lo_s, hi_s = env.config.obstacle_speed_range
+    assert ((speed >= lo_s) & (speed <= hi_s)).all()
+    # The obstacle features in the observation are the obstacle's state.
+    obs = np.stack([s[0]["observation"] for s in s2_episode])
+    np.testing.assert_allclose(obs[..., 25:28], pos, atol=1e-6)
+    np.testing.assert_allclose(obs[..., 31:34], vel * env.dt, atol=1e-7)
+
+
+def test_reset_distributions_within_ranges(s2):
+    env, c = s2.env, s2.env.config
+    keys = jax.random.split(jax.random.PRNGKey(7), 4000)
+    block = np.asarray(jax.vmap(env._sample_block_xy)(keys))
+    goal = np.asarray(jax.vmap(env._sample_goal)(keys))
+    obstacle = jax.vmap(env._sample_obstacle)(keys)
+    g = env.initial_gripper_pos
+    assert (np.abs(block - g[:2]) <= c.obj_range + 1e-6).all()
+    assert (np.linalg.norm(block - g[:2], axis=1) >= c.block_min_gripper_distance).all()
+    assert (np.abs(goal[:, :2] - g[:2]) <= c.target_range + 1e-6).all()
+    lift = goal[:, 2] - env.height_offset
+    assert (lift >= -1e-6).all() and (lift <= c.target_height_max + 1e-6).all()
+    on_table = np.mean(np.abs(lift) < 1e-6)
+    assert abs(on_table - 0.5) < 0.04, on_table  # in the air with p = 0.5
+    pos = np.asarray(obstacle["pos"])
+    lo, hi = env._obstacle_y_bounds()
+    assert (np.abs(pos[:, 0] - g[0]) <= c.obstacle_x_range + 1e-6).all()
+    assert ((pos[:, 1] >= lo) & (pos[:, 1] <= hi)).all()
+    assert ((pos[:, 2] >= c.obstacle_z_range[0]) & (pos[:, 2] <= c.obstacle_z_range[1])).all()
+    # Both directions occur.
+    assert 0.4 < np.mean(np.asarray(obstacle["vel"])[:, 1] > 0) < 0.6
+    # reset() puts the block where the sampler says, on the table.
+    state = s2.reset(s2.keys(3))
+    ag = np.asarray(state.obs["achieved_goal"])
+    assert (np.abs(ag[:, 2] - env.height_offset) < 1e-3).all()
+    np.testing.assert_allclose(np.linalg.norm(ag[:, :2] - g[:2], axis=1) >= 0.1, True)
+
+
+def test_reward_function_against_hand_computed_values():
+    ag = jnp.array([0.0, 0.0, 0.0])
+    dg = jnp.array([0.3, 0.4, 0.0])  # R_d = 0.5
+    info = {"obstacle_distance": jnp.array(0.02), "joint_speed_sq": jnp.array(4.0)}
+    cfg = EnvConfig(scenario="s2", reward="dense", c1=1.0, c2=2.0, obstacle_threshold=0.05)
+    assert float(compute_reward(cfg, ag, dg, info)) == pytest.approx(-(0.5 + 2 * 0.03))
+    literal = cfg.replace(dense_obstacle_term="literal")
+    assert float(compute_reward(literal, ag, dg, info)) == pytest.approx(-(0.5 + 2 * 0.02))
+    assert float(compute_reward(cfg.replace(reward="sparse"), ag, dg, info)) == -2.0
+    assert float(compute_reward(cfg.replace(reward="sparse"), dg, dg, info)) == -1.0
+    assert float(compute_reward(EnvConfig(scenario="s1"), ag, dg, info)) == -1.0
+    assert float(compute_reward(EnvConfig(scenario="s1"), dg, dg, info)) == 0.0
+    s1_dense = EnvConfig(scenario="s1", reward="dense", c3=0.1)
+    assert float(compute_reward(s1_dense, ag, dg, info)) == pytest.approx(-(0.5 + 0.4))
+    far = {"obstacle_distance": jnp.array(1.0), "joint_speed_sq": jnp.array(0.0)}
+    assert float(compute_reward(cfg, ag, dg, far)) == pytest.approx(-0.5)
+    # Broadcasts over leading dims (HER relabels whole batches).
+    big_ag = jnp.zeros((5, 4, 3))
+    big_info = {k: jnp.broadcast_to(v, (5, 4)) for k, v in info.items()}
+    assert compute_reward(cfg, big_ag, dg, big_info).shape == (5, 4)
+
+
+def _with_goal_on_block(state):
+    return state.replace(obs={**state.obs, "desired_goal": state.obs["achieved_goal"]})
+
+
+def test_success_flag_when_block_on_target(s1):
+    state = s1.reset(s1.keys(5))
+    assert (np.asarray(state.metrics["distance"]) > 0.05).all(), "precondition: goal away"
+    assert (np.asarray(state.reward) == -1).all()
+    assert (np.asarray(state.metrics["is_success"]) == 0).all()
+    state = s1.step(_with_goal_on_block(state), jnp.zeros((BATCH, 4)))
+    np.testing.assert_array_equal(state.metrics["is_success"], 1.0)
+    np.testing.assert_array_equal(state.metrics["failed_to_reach"], 0.0)
+    np.testing.assert_array_equal(state.reward, 0.0)
+    np.testing.assert_array_equal(
+        state.info["reward_info"]["obstacle_distance"], NO_OBSTACLE_DISTANCE
+    )
+
+
+def test_collision_flag_latches_and_vetoes_success(s2):
+    state = _with_goal_on_block(s2.reset(s2.keys(6)))
+    grip = state.obs["observation"][:, 0:3]
+    at_gripper = {"pos": grip, "vel": jnp.zeros_like(grip)}
+    state = s2.step(
+        state.replace(info={**state.info, "obstacle": at_gripper}), jnp.zeros((BATCH, 4))
+    )
+    np.testing.assert_array_equal(state.metrics["collided"], 1.0)
+    np.testing.assert_array_equal(state.metrics["is_success"], 0.0)
+    np.testing.assert_array_equal(state.info["reward_info"]["obstacle_distance"], 0.0)
+    np.testing.assert_array_equal(state.reward, -1.0)  # sparse: block on target, R_o < delta_o
+    far = {"pos": grip.at[:, 2].set(-1.0), "vel": jnp.zeros_like(grip)}
+    state = s2.step(state.replace(info={**state.info, "obstacle": far}), jnp.zeros((BATCH, 4)))
+    np.testing.assert_array_equal(state.metrics["collided"], 1.0)  # latched
+    np.testing.assert_array_equal(state.reward, 0.0)
+    np.testing.assert_array_equal(state.metrics["is_success"], 0.0)
+    # Without the collision the same placement succeeds.
+    fresh = _with_goal_on_block(s2.reset(s2.keys(6)))
+    fresh = s2.step(fresh.replace(info={**fresh.info, "obstacle": far}), jnp.zeros((BATCH, 4)))
+    np.testing.assert_array_equal(fresh.metrics["is_success"], 1.0)
+    np.testing.assert_array_equal(fresh.metrics["collided"], 0.0)
+
+
+def test_nonfinite_physics_is_flagged_and_not_kept(s1):
+    state = s1.reset(s1.keys(8))
+    wild = state.data.replace(qvel=state.data.qvel.at[0].set(1e25))
+    out = s1.step(state.replace(data=wild), jnp.zeros((BATCH, 4)))
+    np.testing.assert_array_equal(out.metrics["physics_unstable"], [1.0, 0.0])
+    assert np.isfinite(np.asarray(out.data.qpos)).all()
+    assert np.isfinite(np.asarray(out.obs["observation"])).all()
+
+
+def test_same_key_same_result(s1):
+    a = jnp.full((BATCH, 4), 0.5)
+    runs = []
+    for _ in range(2):
+        state = s1.reset(s1.keys(11))
+        for _ in range(3):
+            state = s1.step(state, a)
+        runs.append(jax.tree.map(np.asarray, (state.obs, state.metrics)))
+    jax.tree.map(np.testing.assert_array_equal, runs[0], runs[1])
+
+
+def test_batch_members_are_independent(s1):
+    """Env 0 follows the same trajectory whatever its batch neighbour does."""
+    k = jax.random.split(jax.random.PRNGKey(12), 3)
+    traj = []
+    for neighbour in (1, 2):
+        state = s1.reset(jnp.stack([k[0], k[neighbour]]))
+        for t in range(4):
+            a = jnp.array([[0.3, -0.2, 0.1, 1.0], [(-1.0) ** (t + neighbour), 1.0, -1.0, -1.0]])
+            state = s1.step(state, a)
+        traj.append(np.asarray(state.obs["observation"][0]))
+    np.testing.assert_array_equal(traj[0], traj[1])
+
+
+def test_scripted_expert_succeeds_in_s1(s1):
+    state = s1.reset(s1.keys(21))
+    for _ in range(T):
+        state = s1.step(state, expert_action(state.obs["observation"], state.obs["desired_goal"]))
+    np.testing.assert_array_equal(state.metrics["is_success"], 1.0)
+
+
+def test_expert_action_shapes():
+    obs = jnp.zeros((3, 25))
+    assert expert_action(obs, jnp.ones((3, 3))).shape == (3, 4)
+    assert expert_action(obs, jnp.ones((3, 3)), action_size=5).shape == (3, 5)
+    a = expert_action(obs, jnp.ones((3, 3)) * 10)
+    assert (jnp.abs(a) <= 1).all()
+
+
+@pytest.mark.parametrize(
+    "field,value",
+    [
+        ("scenario", "s3"),
+        ("reward", "shaped"),
+        ("dense_obstacle_term", "inverse"),
+        ("action_mode", "joints"),
+        ("episode_length", 0),
+        ("distance_threshold", -0.1),
+        ("c2", float("nan")),
+        ("target_air_probability", 1.5),
+        ("obstacle_z_range", (0.7, 0.5)),
+        ("timestep", 0.003),
+        ("solver_iterations", 0),
+        ("obstacle_radius", 0.0),
+    ],
+)
+def test_invalid_config_raises_naming_the_field(field, value):
+    with pytest.raises(ValueError, match=field):
+        EnvConfig(**{field: value})
+
+
+def test_five_dimensional_action_mode_drives_fingers_separately():
+    env = FetchPickAndPlace(EnvConfig(action_mode="fingers"))
+    assert env.action_size == 5 and env.observation_size == 25
+    state = env._data0
+    data = env._apply_action(state, jnp.array([0.0, 0.0, 0.0, 1.0, -1.0]), jnp.zeros(3))
+    q = np.asarray(state.qpos[env._finger_qadr])  # (right, left)
+    # Actuators are (left, right): right opens by +1, left closes by -1.
+    np.testing.assert_allclose(np.asarray(data.ctrl), [q[1] - 1.0, q[0] + 1.0], atol=1e-6)
