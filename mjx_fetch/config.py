@@ -49,9 +49,9 @@ class EnvConfig:
     # the initial gripper position; heights are absolute.
     obstacle_x_range: float = 0.15
     obstacle_y_half_span: float = 0.25
-    obstacle_z_range: tuple[float, float] = (0.45, 0.62)
+    obstacle_z_range: tuple[float, float] = (0.42, 0.55)
     obstacle_speed_range: tuple[float, float] = (0.10, 0.30)  # m/s
-    obstacle_radius: float | None = None  # sphere radius; None keeps the XML's 0.05
+    obstacle_radius: float | None = None  # sphere radius; None keeps the XML's 0.03
 
     # Physics. control_dt / timestep substeps per action; None keeps the XML's.
     control_dt: float = 0.04

@@ -178,7 +178,7 @@
       <site name="target0" size="0.02" rgba="1 0 0 1"/>
     </body>
     <body name="obstacle" mocap="true" pos="1.3 0.75 -1">
-      <geom name="obstacle" type="sphere" size="0.05" material="obstacle_mat" contype="8"
+      <geom name="obstacle" type="sphere" size="0.03" material="obstacle_mat" contype="8"
             conaffinity="7"/>
     </body>
   </worldbody>

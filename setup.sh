@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# Create .venv (Python >= 3.12) and install the project with the pinned CPU set.
+#   ./setup.sh          the project (train.py, eval.py)
+#   ./setup.sh test     + pytest, ruff and the reference env (gymnasium-robotics)
+# On a GPU machine, install jax's CUDA build afterwards: .venv/bin/pip install -U "jax[cuda12]"
+set -euo pipefail
+cd "$(dirname "$0")"
+
+find_python() {
+  local c v p
+  for c in "${PYTHON:-}" python3.12 python3.13 python3; do
+    [ -n "$c" ] || continue
+    if "$c" -c 'import sys; sys.exit(sys.version_info < (3, 12))' >/dev/null 2>&1; then
+      command -v "$c"; return
+    fi
+  done
+  if command -v pyenv >/dev/null 2>&1; then
+    for v in $(pyenv versions --bare 2>/dev/null | grep -E '^3\.1[2-9]' | sort -rV); do
+      p="$(pyenv root)/versions/$v/bin/python3"
+      if [ -x "$p" ]; then echo "$p"; return; fi
+    done
+  fi
+  echo "error: no Python >= 3.12 found; set PYTHON=/path/to/python3.12" >&2
+  exit 1
+}
+
+if [ ! -x .venv/bin/python ]; then
+  py=$(find_python)
+  echo "creating .venv with $py ($("$py" --version))"
+  "$py" -m venv .venv
+fi
+.venv/bin/python -m pip install -q --upgrade pip
+extra=${1:-}
+case "$extra" in
+  ""|test|reference) ;;
+  *) echo "usage: ./setup.sh [test|reference]" >&2; exit 2 ;;
+esac
+.venv/bin/python -m pip install -q -c constraints.txt -e ".${extra:+[$extra]}"
+echo "installed: $(.venv/bin/python -c 'import jax, mujoco, flax; print("jax", jax.__version__, "mujoco", mujoco.__version__, "flax", flax.__version__)')"
