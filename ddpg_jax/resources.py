@@ -1,0 +1,213 @@
+"""What a run will cost before it starts: wall time on CPU, and device memory.
+
+* CPU time: MJX on a CPU runs a few env steps per second (DESIGN.md §4), so a
+  Fetch run sized for a GPU would take years there; :func:`estimate_cpu_seconds`
+  says how long, for train.py to refuse it and run a small one.
+* Memory: :func:`estimate_memory` sizes the replay buffer, the learner state
+  and the rollouts from shapes alone (nothing is allocated), to compare with
+  :func:`available_memory` (the device's free memory, or the host's on CPU) and
+  to say how many envs or how large a buffer would fit. After compiling, XLA's
+  own count of temporaries (:func:`compiled_temp_bytes`) refines it.
+
+The functions take duck-typed run specs (``.ddpg``, ``.episode_length``,
+``.epochs``) and envs (the Fetch protocol).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ddpg_jax import replay as replay_lib
+from ddpg_jax.config import DDPGConfig
+
+# MJX on a 2-core CPU (DESIGN.md §4, and measured here for the Fetch scene):
+# ~5 env steps per second, 25-60 s to compile each of the two jitted functions.
+CPU_ENV_STEPS_PER_S = 5.0
+CPU_COMPILE_SECONDS = 45.0
+# Share of the free memory a run may plan to use (XLA needs room of its own).
+MEMORY_HEADROOM = 0.9
+
+
+def env_steps_per_epoch(spec) -> tuple[int, int]:
+    """(training env steps, evaluation env steps) of one epoch."""
+    cfg, length = spec.ddpg, spec.episode_length
+    return cfg.n_cycles * cfg.episodes_per_cycle * length, cfg.n_test_rollouts * length
+
+
+def estimate_cpu_seconds(spec) -> float:
+    """Wall time of a whole Fetch run on this CPU: two compiles plus the env steps."""
+    train_steps, eval_steps = env_steps_per_epoch(spec)
+    return 2 * CPU_COMPILE_SECONDS + spec.epochs * (train_steps + eval_steps) / CPU_ENV_STEPS_PER_S
+
+
+def duration(seconds: float) -> str:
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    if seconds < 2 * 3600:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:,.0f} hours"
+
+
+def cpu_notice(spec, small=None) -> str:
+    """The no-accelerator message; ``small``: the spec run instead, if any."""
+    train_steps, eval_steps = env_steps_per_epoch(spec)
+    cfg = spec.ddpg
+    lines = [
+        f"No GPU/TPU found (JAX backend: cpu). MJX on CPU runs ~{CPU_ENV_STEPS_PER_S:.0f} "
+        "env-steps/s:",
+        f"  the requested run ({spec.epochs} epochs x {cfg.n_cycles} cycles x "
+        f"{cfg.episodes_per_cycle} envs x {spec.episode_length} steps, plus "
+        f"{cfg.n_test_rollouts} test episodes per epoch) is "
+        f"{spec.epochs * (train_steps + eval_steps):,} env steps: "
+        f"~{duration(estimate_cpu_seconds(spec))}.",
+    ]
+    if small is not None:
+        scfg = small.ddpg
+        lines += [
+            "  Running a small configuration instead, to check the setup "
+            f"(~{duration(estimate_cpu_seconds(small))}): {scfg.num_envs} envs, episodes of "
+            f"{small.episode_length} steps, {small.epochs} epoch of {scfg.n_cycles} cycle, "
+            f"{scfg.n_batches} batches of {scfg.batch_size}, {scfg.n_test_rollouts} test "
+            "episodes.",
+            "  Pass --allow-slow-cpu to run the requested configuration on CPU anyway.",
+        ]
+    return "\n".join(lines)
+
+
+def tree_bytes(tree) -> int:
+    """Bytes of a tree of arrays or ShapeDtypeStructs."""
+    return sum(math.prod(x.shape) * np.dtype(x.dtype).itemsize for x in jax.tree.leaves(tree))
+
+
+def size_text(num_bytes: float) -> str:
+    if num_bytes < 2**30:
+        return f"{num_bytes / 2**20:.1f} MB"
+    return f"{num_bytes / 2**30:.2f} GB"
+
+
+@dataclasses.dataclass(frozen=True)
+class MemoryEstimate:
+    """Device bytes a run needs, by part; ``per_env`` scales with the number of envs."""
+
+    replay: int  # the HER buffer
+    learner: int  # params, targets, optimiser states, normaliser
+    per_env: int  # rollout of one env: trajectory, env states, normaliser sample
+    updates: int  # one gradient update's batch and activations
+    num_envs: int  # training envs per rollout
+    eval_envs: int  # evaluation envs (all test episodes at once)
+    bytes_per_episode: int
+    episode_length: int
+
+    @property
+    def rollout_envs(self) -> int:
+        return max(self.num_envs, self.eval_envs)
+
+    @property
+    def rollout(self) -> int:
+        return self.per_env * self.rollout_envs
+
+    @property
+    def total(self) -> int:
+        return self.replay + self.learner + self.rollout + self.updates
+
+    def fits(self, available: int) -> bool:
+        return self.total <= MEMORY_HEADROOM * available
+
+    def max_envs(self, available: int) -> int:
+        """Envs that fit beside this buffer."""
+        room = MEMORY_HEADROOM * available - self.replay - self.learner - self.updates
+        return max(int(room // self.per_env), 0)
+
+    def max_buffer_transitions(self, available: int) -> int:
+        """Buffer transitions that fit beside these rollouts."""
+        room = MEMORY_HEADROOM * available - self.learner - self.updates - self.rollout
+        return max(int(room // self.bytes_per_episode), 0) * self.episode_length
+
+
+def estimate_memory(env, config: DDPGConfig, train_state_shapes) -> MemoryEstimate:
+    """Sizes from shapes only: ``train_state_shapes`` is ``jax.eval_shape`` of the init."""
+    spec = replay_lib.EpisodeSpec.from_env(env)
+    length = env.episode_length
+    env_state = jax.eval_shape(env.reset, jax.ShapeDtypeStruct((2,), jnp.uint32))
+    # One recorded step: observation twice (s, s'), goals, action, reward, flags.
+    per_step = 4 * (2 * env.observation_size + 3 * env.goal_size + env.action_size + 4)
+    per_step += tree_bytes(spec.reward_info)
+    # The scan stacks T records and the buffer insert copies them once more; env
+    # states: the carry, the next state and the step's temporaries.
+    per_env = 3 * length * per_step + 4 * tree_bytes(env_state)
+    per_env += config.rollouts_per_cycle * length * per_step  # the normaliser's HER sample
+    width = sum(config.hidden_sizes) + env.observation_size + env.goal_size + env.action_size + 1
+    # The batch, and activations of actor, critic and their targets, forward + backward.
+    updates = config.batch_size * (4 * per_step + 4 * 8 * width)
+    return MemoryEstimate(
+        replay=tree_bytes(train_state_shapes.replay),
+        learner=tree_bytes(train_state_shapes.replace(replay=None)),
+        per_env=per_env,
+        updates=updates,
+        num_envs=config.num_envs,
+        eval_envs=config.n_test_rollouts,
+        bytes_per_episode=replay_lib.bytes_per_episode(spec),
+        episode_length=length,
+    )
+
+
+def available_memory() -> tuple[int | None, str]:
+    """(free bytes, where): the default device's free memory, or the host's on CPU."""
+    device = jax.devices()[0]
+    try:
+        stats = device.memory_stats()
+    except Exception:  # backends without memory stats
+        stats = None
+    if stats and "bytes_limit" in stats:
+        return int(stats["bytes_limit"]) - int(stats.get("bytes_in_use", 0)), str(device)
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024, "host memory"
+    except OSError:
+        pass
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"), "host memory"
+    except (ValueError, OSError, AttributeError):
+        return None, "unknown memory"
+
+
+def memory_summary(estimate: MemoryEstimate, available: int | None, where: str) -> str:
+    capacity = estimate.replay // max(estimate.bytes_per_episode, 1)
+    text = (
+        f"memory: ~{size_text(estimate.total)} (replay buffer {size_text(estimate.replay)} for "
+        f"{capacity:,} episodes, rollouts {size_text(estimate.rollout)} for "
+        f"{estimate.rollout_envs:,} envs"
+    )
+    if available is not None:
+        text += f"; {size_text(available)} free on {where}"
+    return text + ")"
+
+
+def memory_problem(estimate: MemoryEstimate, available: int | None, where: str) -> str | None:
+    """None if the run fits, else a one-line message with what would fit."""
+    if available is None or estimate.fits(available):
+        return None
+    return (
+        f"the run needs ~{size_text(estimate.total)} but only {size_text(available)} is free on "
+        f"{where} (replay buffer {size_text(estimate.replay)}, rollouts "
+        f"{size_text(estimate.rollout)} for {estimate.rollout_envs:,} envs): with this buffer at "
+        f"most {estimate.max_envs(available):,} envs fit (--num-envs, --eval-episodes); with "
+        f"{estimate.rollout_envs:,} envs a buffer of at most "
+        f"{estimate.max_buffer_transitions(available):,} transitions fits (--buffer-size)"
+    )
+
+
+def compiled_temp_bytes(compiled) -> int | None:
+    """XLA's temporary bytes for a compiled function, where the backend reports them."""
+    try:
+        return int(compiled.memory_analysis().temp_size_in_bytes)
+    except Exception:  # not every backend / version has memory_analysis
+        return None
