@@ -1,0 +1,771 @@
+"""A training run as train.py drives it: configuration, run directory, epoch loop.
+
+Two steps, so that every check happens before anything is written:
+
+* :func:`plan_run` turns the options given on the command line (by field name)
+  into a :class:`Setup`: the full :class:`RunSpec` (env config, DDPG config,
+  seed, epochs), the run directory, and whether it resumes. It refuses a run
+  directory that already holds a run (without resume) and a resume whose
+  options contradict the stored run; on a CPU-only machine it swaps a Fetch
+  run that would take hours for a small one that checks the setup.
+* :func:`train` builds the env, checks that the buffer and rollouts fit in
+  memory, then writes ``config.json``, compiles, and runs epochs: each one
+  trains (one jitted call), evaluates the deterministic policy, saves an orbax
+  checkpoint, appends a row to ``metrics.csv`` and writes TensorBoard scalars.
+
+A run directory holds ``config.json``, ``metrics.csv``, ``tb/`` (TensorBoard
+events) and ``checkpoints/<epoch>/`` (the last few). Resuming restores the
+last checkpoint; with the buffer saved (``save_buffer``) it continues exactly
+as the uninterrupted run would have (same seed, same device): evaluation keys
+come from (seed, epoch) and everything else from the checkpointed state.
+
+Failures a user can fix raise :class:`RunError` with a one-line message.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import contextlib
+import dataclasses
+import datetime
+import functools
+import importlib.metadata
+import io
+import json
+import math
+import os
+import platform
+import re
+import signal
+import sys
+import threading
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, Protocol
+
+import jax
+import jax.numpy as jnp
+
+from ddpg_jax import replay as replay_lib
+from ddpg_jax import resources
+from ddpg_jax.checkpoint import Checkpointer
+from ddpg_jax.config import DDPGConfig, preset
+from ddpg_jax.point_env import PointReach
+from ddpg_jax.run_logging import MetricsCSV, TensorBoardLog
+from ddpg_jax.training import TrainState, env_steps, init_train_state, make_evaluate
+from ddpg_jax.training import make_train_epoch as _make_train_epoch
+
+ENV_NAMES = ("fetch", "point")
+PRESET_NAMES = ("default", "paper")
+DEFAULT_EPOCHS = {"default": 100, "paper": 500}  # the paper trains 500 epochs
+POINT_ENV_FIELDS = ("episode_length",)  # what the CLI may set on PointReach
+RUN_MARKERS = ("config.json", "metrics.csv", "checkpoints", "tb")
+DEFAULT_JAX_CACHE = "~/.cache/mjx_fetch_her/jax"
+
+# Without an accelerator, a Fetch run estimated longer than this (MJX on CPU
+# runs ~5 env steps/s) is replaced by a small one that finishes in a few
+# minutes (the compiles dominate): it checks the whole pipeline, learns nothing.
+SLOW_CPU_SECONDS = 15 * 60
+SMALL_CPU_ENV = {"episode_length": 10}
+SMALL_CPU_DDPG = dict(
+    num_envs=2, rollouts_per_cycle=1, n_cycles=1, n_batches=4, batch_size=32, n_test_rollouts=2
+)
+SMALL_CPU_BUFFER = 10_000
+EVAL_KEY_STREAM = 0x5EED  # evaluation keys: fold_in(fold_in(PRNGKey(seed), this), epoch)
+
+
+class RunError(Exception):
+    """A problem the user can fix; the message is one line. ``exit_code`` for the CLI."""
+
+    exit_code = 2
+
+
+class NonFiniteError(RunError):
+    """A loss turned non-finite: the run stopped without saving the bad state."""
+
+    exit_code = 3
+
+
+# ---------------------------------------------------------------- run spec
+
+
+@dataclasses.dataclass(frozen=True)
+class RunSpec:
+    """Everything that determines what a run computes (and must match on resume)."""
+
+    env: str  # "fetch" (MJX Fetch pick-and-place) or "point" (PointReach, for tests)
+    env_config: dict  # every EnvConfig field (fetch) or PointReach keyword (point)
+    ddpg: DDPGConfig
+    preset: str
+    seed: int
+    epochs: int  # total epochs of the run (a resume may raise it)
+    save_buffer: bool  # checkpoints hold the replay buffer
+
+    @property
+    def episode_length(self) -> int:
+        return int(self.env_config["episode_length"])
+
+    @property
+    def has_obstacle(self) -> bool:
+        return self.env == "fetch" and self.env_config["scenario"] == "s2"
+
+    @property
+    def name(self) -> str:
+        if self.env == "fetch":
+            return f"{self.env_config['scenario']}-{self.env_config['reward']}"
+        return self.env
+
+    def to_dict(self) -> dict:
+        values = dataclasses.asdict(self)
+        return json.loads(json.dumps(values))  # tuples -> lists, as config.json holds it
+
+    @classmethod
+    def from_dict(cls, values: Mapping) -> RunSpec:
+        env_config = {
+            k: tuple(v) if isinstance(v, list) else v for k, v in values["env_config"].items()
+        }
+        ddpg = {k: tuple(v) if isinstance(v, list) else v for k, v in values["ddpg"].items()}
+        return cls(
+            env=values["env"],
+            env_config=env_config,
+            ddpg=DDPGConfig(**ddpg),
+            preset=values["preset"],
+            seed=int(values["seed"]),
+            epochs=int(values["epochs"]),
+            save_buffer=bool(values["save_buffer"]),
+        )
+
+
+def _import_mjx_fetch():
+    """mjx_fetch, imported with mujoco's 'Failed to import warp' prints silenced."""
+    with contextlib.redirect_stdout(io.StringIO()):
+        import mjx_fetch
+        import mjx_fetch.rewards
+    return mjx_fetch
+
+
+def _env_field_names() -> tuple[str, ...]:
+    mjx_fetch = _import_mjx_fetch()
+    return tuple(f.name for f in dataclasses.fields(mjx_fetch.EnvConfig))
+
+
+DDPG_FIELDS = tuple(f.name for f in dataclasses.fields(DDPGConfig))
+RUN_FIELDS = ("env", "preset", "seed", "epochs", "save_buffer")
+
+
+def _flag(name: str) -> str:
+    return "--" + name.replace("_", "-")
+
+
+def _invalid(error: ValueError, names) -> RunError:
+    """ValueError of a config -> RunError naming the flag of the field it names."""
+    text = str(error)
+    found = [
+        (m.start(), -len(name), name) for name in names if (m := re.search(rf"\b{name}\b", text))
+    ]
+    if found:
+        return RunError(f"{_flag(min(found)[2])}: {text}")
+    return RunError(text)
+
+
+def _reward_bounds(env: str, env_config) -> dict:
+    """DDPGConfig reward_min/reward_max from the env's one-step reward range."""
+    if env == "point":
+        return {"reward_min": -1.0, "reward_max": 0.0}  # PointReach without action cost
+    low, high = _import_mjx_fetch().rewards.reward_range(env_config)
+    return {
+        "reward_min": low if math.isfinite(low) else None,
+        "reward_max": high if math.isfinite(high) else None,
+    }
+
+
+def build_spec(options: Mapping[str, Any], base: RunSpec | None = None) -> RunSpec:
+    """RunSpec from options by field name (EnvConfig, DDPGConfig and RUN_FIELDS).
+
+    Without ``base``: the preset's values with the options on top, reward
+    bounds from the env unless given. With ``base`` (a stored run): its values
+    with the options on top.
+    """
+    env_name = options.get("env", base.env if base else "fetch")
+    if env_name not in ENV_NAMES:
+        raise RunError(f"--env: unknown env {env_name!r}, expected one of {ENV_NAMES}")
+    preset_name = options.get("preset", base.preset if base else "default")
+    if preset_name not in PRESET_NAMES:
+        raise RunError(f"--preset: unknown preset {preset_name!r}, expected one of {PRESET_NAMES}")
+
+    env_fields = _env_field_names() if env_name == "fetch" else POINT_ENV_FIELDS
+    all_env_fields = set(_env_field_names()) | set(POINT_ENV_FIELDS)
+    env_options = {k: v for k, v in options.items() if k in all_env_fields}
+    for name in env_options:
+        if name not in env_fields:
+            raise RunError(f"{_flag(name)} applies to --env fetch only")
+    same_env = base is not None and base.env == env_name
+    env_values = {**(base.env_config if same_env else {}), **env_options}
+    if env_name == "fetch":
+        EnvConfig = _import_mjx_fetch().EnvConfig
+        try:
+            env_config = EnvConfig(**env_values)
+        except (ValueError, TypeError) as e:
+            raise _invalid(e, env_fields) from None
+        env_dict = dataclasses.asdict(env_config)
+    else:
+        env_dict = {"episode_length": 16, **env_values}
+        length = env_dict["episode_length"]
+        if not isinstance(length, int) or isinstance(length, bool) or length < 1:
+            raise RunError(f"--episode-length must be a positive int, got {length!r}")
+        env_config = env_dict
+
+    ddpg_options = {k: v for k, v in options.items() if k in DDPG_FIELDS}
+    try:
+        if base is not None:
+            ddpg = dataclasses.replace(base.ddpg, **ddpg_options)
+        else:
+            ddpg = preset(preset_name, **{**_reward_bounds(env_name, env_config), **ddpg_options})
+        ddpg.discount(env_dict["episode_length"])
+        ddpg.capacity_episodes(env_dict["episode_length"])
+    except ValueError as e:
+        raise _invalid(e, DDPG_FIELDS) from None
+
+    epochs = options.get("epochs", base.epochs if base else DEFAULT_EPOCHS[preset_name])
+    if not isinstance(epochs, int) or epochs < 1:
+        raise RunError(f"--epochs must be a positive int, got {epochs!r}")
+    seed = options.get("seed", base.seed if base else 0)
+    if not isinstance(seed, int) or not 0 <= seed < 2**32:
+        raise RunError(f"--seed must be an int in [0, 2^32), got {seed!r}")
+    save_buffer = bool(options.get("save_buffer", base.save_buffer if base else False))
+    return RunSpec(
+        env=env_name,
+        env_config=env_dict,
+        ddpg=ddpg,
+        preset=preset_name,
+        seed=seed,
+        epochs=epochs,
+        save_buffer=save_buffer,
+    )
+
+
+def spec_differences(
+    stored: RunSpec, requested: RunSpec, ignore=("epochs", "save_buffer")
+) -> list[str]:
+    """'name: stored vs requested' for each field that differs (nested dicts flattened)."""
+
+    def flat(spec: RunSpec) -> dict:
+        values = spec.to_dict()
+        out = {}
+        for key, value in values.items():
+            if key in ignore:
+                continue
+            if isinstance(value, dict):
+                out.update(value)  # field names of env and DDPG configs do not collide
+            else:
+                out[key] = value
+        return out
+
+    a, b = flat(stored), flat(requested)
+    return [f"{k} {a.get(k)!r} (stored) vs {b.get(k)!r} (requested)" for k in a if a[k] != b.get(k)]
+
+
+def small_cpu_spec(spec: RunSpec) -> RunSpec:
+    """The spec with the small CPU configuration (short episodes, one tiny epoch)."""
+    env_config = {**spec.env_config, **SMALL_CPU_ENV}
+    ddpg = dataclasses.replace(
+        spec.ddpg, **SMALL_CPU_DDPG, buffer_size=min(spec.ddpg.buffer_size, SMALL_CPU_BUFFER)
+    )
+    return dataclasses.replace(spec, env_config=env_config, ddpg=ddpg, epochs=1)
+
+
+# ------------------------------------------------------------ planning
+
+
+@dataclasses.dataclass(frozen=True)
+class Setup:
+    """A planned run: what to compute, where, and how."""
+
+    spec: RunSpec
+    run_dir: Path
+    resume: bool
+    args: dict  # the options given, for config.json
+    notice: str | None = None  # the no-accelerator notice, if any
+    keep_checkpoints: int = 3
+    jax_cache_dir: str | None = None
+    debug_nan_epoch: int | None = None  # tests: poison the critic before this epoch
+
+
+def holds_run(run_dir: Path) -> bool:
+    return any((run_dir / name).exists() for name in RUN_MARKERS)
+
+
+def read_run_config(run_dir: Path) -> dict:
+    path = run_dir / "config.json"
+    if not path.is_file():
+        raise RunError(f"{run_dir} holds no run to resume (no config.json)")
+    try:
+        return json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        raise RunError(f"cannot read {path}: {e}") from None
+
+
+def default_run_dir(spec: RunSpec, now: datetime.datetime | None = None) -> Path:
+    now = now or datetime.datetime.now()
+    return Path("runs") / f"{spec.name}-{now.strftime('%Y%m%d-%H%M%S')}"
+
+
+def resolve_jax_cache_dir(value: str | None) -> str | None:
+    """--jax-cache-dir, else $JAX_COMPILATION_CACHE_DIR, else the default; '' or 'none': off."""
+    if value is None:
+        value = os.environ.get("JAX_COMPILATION_CACHE_DIR") or DEFAULT_JAX_CACHE
+    if value.strip().lower() in ("", "none", "off"):
+        return None
+    return str(Path(value).expanduser())
+
+
+def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup:
+    """The Setup for the options given (by field name; absent = not given).
+
+    Besides EnvConfig, DDPGConfig and RUN_FIELDS fields, options may hold
+    run_dir, resume (True or a run directory), allow_slow_cpu,
+    keep_checkpoints, jax_cache_dir and debug_nan_epoch.
+    """
+    options = dict(options)
+    backend = backend or jax.default_backend()
+    run_dir = options.pop("run_dir", None)
+    resume = options.pop("resume", None)
+    allow_slow_cpu = bool(options.pop("allow_slow_cpu", False))
+    control = dict(
+        keep_checkpoints=options.pop("keep_checkpoints", 3),
+        jax_cache_dir=resolve_jax_cache_dir(options.pop("jax_cache_dir", None)),
+        debug_nan_epoch=options.pop("debug_nan_epoch", None),
+    )
+    if not isinstance(control["keep_checkpoints"], int) or control["keep_checkpoints"] < 1:
+        raise RunError(
+            f"--keep-checkpoints must be a positive int, got {control['keep_checkpoints']!r}"
+        )
+    known = set(DDPG_FIELDS) | set(RUN_FIELDS) | set(POINT_ENV_FIELDS) | set(_env_field_names())
+    unknown = sorted(set(options) - known)
+    if unknown:
+        raise RunError(f"unknown options: {', '.join(unknown)}")
+    args = {k: v for k, v in options.items()}
+    args.update(run_dir=run_dir, resume=resume, allow_slow_cpu=allow_slow_cpu)
+
+    if isinstance(resume, str):
+        if run_dir is not None and Path(run_dir) != Path(resume):
+            raise RunError(f"--resume {resume} and --run-dir {run_dir} name different runs")
+        run_dir = resume
+    if resume:
+        if run_dir is None:
+            raise RunError("--resume needs a run directory: --resume RUN_DIR")
+        run_dir = Path(run_dir)
+        stored = RunSpec.from_dict(read_run_config(run_dir)["spec"])
+        requested = build_spec(options, base=stored)
+        differences = spec_differences(stored, requested)
+        if differences:
+            raise RunError(
+                f"{run_dir} holds a run with another configuration: {'; '.join(differences)}; "
+                "resume without these options or start a new --run-dir"
+            )
+        return Setup(spec=requested, run_dir=run_dir, resume=True, args=args, **control)
+
+    spec = build_spec(options)
+    notice = None
+    if backend == "cpu" and spec.env == "fetch":
+        replace = not allow_slow_cpu and resources.estimate_cpu_seconds(spec) > SLOW_CPU_SECONDS
+        small = small_cpu_spec(spec) if replace else None
+        notice = resources.cpu_notice(spec, small)
+        spec = small or spec
+    run_dir = Path(run_dir) if run_dir is not None else default_run_dir(spec)
+    if holds_run(run_dir):
+        raise RunError(
+            f"{run_dir} already holds a run: pass --resume to continue it, or choose another --run-dir"
+        )
+    if run_dir.exists() and not run_dir.is_dir():
+        raise RunError(f"--run-dir {run_dir} exists and is not a directory")
+    return Setup(spec=spec, run_dir=run_dir, resume=False, args=args, notice=notice, **control)
+
+
+# ------------------------------------------------------------- training
+
+
+class Events(Protocol):
+    """What train() reports, for the CLI to print."""
+
+    def message(self, text: str) -> None: ...
+    def start(self, first_epoch: int, total_epochs: int) -> None: ...
+    def epoch(self, record: dict) -> None: ...
+    def close(self) -> None: ...
+
+
+class QuietEvents:
+    def message(self, text: str) -> None:
+        pass
+
+    def start(self, first_epoch: int, total_epochs: int) -> None:
+        pass
+
+    def epoch(self, record: dict) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+@dataclasses.dataclass
+class RunResult:
+    run_dir: Path
+    epoch: int  # last completed (and checkpointed) epoch
+    records: list = dataclasses.field(default_factory=list)  # this process's epoch records
+    stopped_by: int | None = None  # the signal that stopped the run early
+
+
+class GracefulStop:
+    """The first SIGINT/SIGTERM asks the loop to stop after the current epoch.
+
+    The handlers then go back to the default action, so a second signal ends
+    the process at once (orbax's atomic saves keep the previous checkpoints).
+    Installs handlers only in the main thread.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self):
+        self.signum: int | None = None
+        self._previous: dict = {}
+
+    def __enter__(self) -> GracefulStop:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = {s: signal.signal(s, self._handle) for s in self.SIGNALS}
+        return self
+
+    def _handle(self, signum, frame) -> None:
+        self.signum = signum
+        for s in self.SIGNALS:
+            signal.signal(s, signal.SIG_DFL)
+        sys.stderr.write(
+            f"\n{signal.Signals(signum).name}: stopping after the current epoch and its "
+            "checkpoint (send it again to abort at once)\n"
+        )
+        sys.stderr.flush()
+
+    def __exit__(self, *exc) -> None:
+        for s, handler in self._previous.items():
+            signal.signal(s, handler)
+
+    @property
+    def requested(self) -> bool:
+        return self.signum is not None
+
+
+def configure_jax_cache(path: str | None) -> None:
+    """Points JAX's persistent compilation cache at ``path`` (None: leaves it as it is)."""
+    if path is None:
+        return
+    current = jax.config.jax_compilation_cache_dir
+    if current == path:
+        return
+    Path(path).mkdir(parents=True, exist_ok=True)
+    jax.config.update("jax_compilation_cache_dir", path)
+    if current:
+        # The cache binds its directory once; a new one needs a reset (private API).
+        with contextlib.suppress(Exception):
+            from jax._src import compilation_cache
+
+            compilation_cache.reset_cache()
+
+
+def make_env(spec: RunSpec):
+    if spec.env == "point":
+        return PointReach(**spec.env_config)
+    mjx_fetch = _import_mjx_fetch()
+    return mjx_fetch.FetchPickAndPlace(mjx_fetch.EnvConfig(**spec.env_config))
+
+
+def env_sizes(env) -> dict:
+    return {
+        "observation_size": int(env.observation_size),
+        "goal_size": int(env.goal_size),
+        "action_size": int(env.action_size),
+        "episode_length": int(env.episode_length),
+    }
+
+
+VERSIONED_PACKAGES = (
+    "jax",
+    "jaxlib",
+    "flax",
+    "optax",
+    "orbax-checkpoint",
+    "brax",
+    "mujoco",
+    "mujoco-mjx",
+    "numpy",
+    "tensorboardX",
+    "mjx-fetch-her",
+)
+
+
+def versions() -> dict:
+    out = {"python": platform.python_version()}
+    for package in VERSIONED_PACKAGES:
+        try:
+            out[package] = importlib.metadata.version(package)
+        except importlib.metadata.PackageNotFoundError:
+            out[package] = None
+    return out
+
+
+def device_info() -> dict:
+    devices = jax.devices()
+    return {
+        "backend": jax.default_backend(),
+        "device_kind": devices[0].device_kind,
+        "devices": [str(d) for d in devices],
+        "host": platform.node(),
+    }
+
+
+def _now() -> str:
+    return datetime.datetime.now().isoformat(timespec="seconds")
+
+
+def _write_json(path: Path, values: dict) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(values, indent=2, default=str) + "\n")
+    os.replace(tmp, path)
+
+
+def eval_key(seed: int, epoch: int) -> jax.Array:
+    """The evaluation key of an epoch: independent of training, the same on resume."""
+    return jax.random.fold_in(jax.random.fold_in(jax.random.PRNGKey(seed), EVAL_KEY_STREAM), epoch)
+
+
+def compile_hint(spec: RunSpec, backend: str) -> str:
+    if spec.env == "point":
+        return "a few seconds"
+    if backend == "cpu":
+        return f"~{2 * resources.CPU_COMPILE_SECONDS:.0f} s on CPU"
+    return "~30-60 s"
+
+
+def compile_functions(env, config: DDPGConfig, ts: TrainState):
+    """(train_epoch, evaluate), compiled ahead of time for ``ts``'s shapes.
+
+    The two compile in parallel threads (XLA releases the GIL while it
+    compiles): on CPU each MJX compile takes tens of seconds.
+    """
+    train_lowered = _make_train_epoch(env, config).lower(ts)
+    eval_lowered = make_evaluate(env, config).lower(ts.actor_params, ts.normalizer, eval_key(0, 0))
+    with concurrent.futures.ThreadPoolExecutor(max_workers=2) as pool:
+        train_future = pool.submit(train_lowered.compile)
+        eval_future = pool.submit(eval_lowered.compile)
+        return train_future.result(), eval_future.result()
+
+
+def _check_memory(env, config: DDPGConfig, shapes: TrainState, events: Events) -> None:
+    estimate = resources.estimate_memory(env, config, shapes)
+    available, where = resources.available_memory()
+    problem = resources.memory_problem(estimate, available, where)
+    if problem:
+        raise RunError(problem)
+    events.message(resources.memory_summary(estimate, available, where))
+
+
+def _check_compiled_memory(compiled: dict, shapes: TrainState, events: Events) -> None:
+    """XLA's temporaries beside the state: refuses a run that would run out of memory."""
+    temps = {name: resources.compiled_temp_bytes(c) for name, c in compiled.items()}
+    if any(t is None for t in temps.values()):
+        return
+    text = ", ".join(f"{name} {resources.size_text(t)}" for name, t in temps.items())
+    events.message(f"XLA temporaries: {text}")
+    available, where = resources.available_memory()
+    if available is not None and max(temps.values()) > resources.MEMORY_HEADROOM * available:
+        raise RunError(
+            f"XLA needs {resources.size_text(max(temps.values()))} of temporaries ({text}) "
+            f"beside the {resources.size_text(resources.tree_bytes(shapes))} train state, but "
+            f"only {resources.size_text(available)} is free on {where}: lower --num-envs, "
+            "--eval-episodes or --batch-size"
+        )
+
+
+def _check_stored_sizes(stored_config: dict, env, run_dir: Path) -> None:
+    sizes, stored = env_sizes(env), stored_config.get("env_sizes")
+    if stored is not None and stored != sizes:
+        raise RunError(
+            f"{run_dir} was trained on an env of sizes {stored}, this env has {sizes}: "
+            "its checkpoints do not fit"
+        )
+
+
+def _write_new_config(setup: Setup, env) -> None:
+    setup.run_dir.mkdir(parents=True, exist_ok=True)
+    config = {
+        "spec": setup.spec.to_dict(),
+        "env_sizes": env_sizes(env),
+        "args": setup.args,
+        "cpu_notice": setup.notice,
+        "versions": versions(),
+        "device": device_info(),
+        "created": _now(),
+        "resumes": [],
+    }
+    _write_json(setup.run_dir / "config.json", json.loads(json.dumps(config, default=str)))
+
+
+def _record_resume(setup: Setup, stored_config: dict, from_epoch: int) -> None:
+    resume = {"from_epoch": from_epoch, "epochs": setup.spec.epochs, "time": _now()}
+    resume.update(versions=versions(), device=device_info())
+    stored_config.setdefault("resumes", []).append(resume)
+    stored_config["spec"].update(epochs=setup.spec.epochs, save_buffer=setup.spec.save_buffer)
+    _write_json(setup.run_dir / "config.json", stored_config)
+
+
+def _restore(checkpointer: Checkpointer, epoch: int, shapes: TrainState, env, config, events):
+    """(train_state, wall time of the run at that checkpoint)."""
+    events.message(f"restoring epoch {epoch} from {checkpointer.directory} ...")
+    fresh_replay = functools.partial(
+        replay_lib.init_replay,
+        replay_lib.EpisodeSpec.from_env(env),
+        config.capacity_episodes(env.episode_length),
+    )
+    try:
+        ts, meta = checkpointer.restore(shapes, epoch, fresh_replay=fresh_replay)
+    except Exception as e:  # orbax reports mismatched trees and shapes in many ways
+        text = str(e).strip()
+        first = text.splitlines()[0] if text else type(e).__name__
+        raise RunError(
+            f"checkpoint {epoch} in {checkpointer.directory} does not fit this configuration: "
+            f"{first}"
+        ) from None
+    if not meta.get("has_buffer"):
+        events.message(
+            "warning: the checkpoint holds no replay buffer (run without --save-buffer): "
+            "resuming with an empty one, so the run will not match an uninterrupted one"
+        )
+    return ts, float(meta.get("wall_time", 0.0))
+
+
+def _poison(ts: TrainState) -> TrainState:
+    return ts.replace(critic_params=jax.tree.map(lambda x: x * jnp.nan, ts.critic_params))
+
+
+def _nonfinite_error(
+    metrics: dict, epoch: int, config: DDPGConfig, checkpointer
+) -> RunError | None:
+    losses = (metrics["loss/critic"], metrics["loss/actor"])
+    if metrics["health/nonfinite_updates"] == 0 and all(math.isfinite(x) for x in losses):
+        return None
+    last = checkpointer.latest_epoch()
+    good = f"epoch {last} in {checkpointer.directory}" if last is not None else "none"
+    return NonFiniteError(
+        f"non-finite loss in epoch {epoch}: {metrics['health/nonfinite_updates']:.0f} of "
+        f"{config.n_cycles * config.n_batches} updates (loss/critic={losses[0]}, "
+        f"loss/actor={losses[1]}); this state was not saved, the last good checkpoint is "
+        f"{good}; try lower --actor-lr/--critic-lr or --max-grad-norm"
+    )
+
+
+def train(setup: Setup, events: Events | None = None) -> RunResult:
+    """Runs (or resumes) the planned run up to spec.epochs; see the module docstring.
+
+    Raises RunError (NonFiniteError for a non-finite loss) before writing
+    anything when the run cannot start, and after the last good checkpoint
+    when it cannot go on.
+    """
+    events = events or QuietEvents()
+    process_start = time.perf_counter()
+    configure_jax_cache(setup.jax_cache_dir)
+    spec, cfg, run_dir = setup.spec, setup.spec.ddpg, setup.run_dir
+    if setup.notice:
+        events.message(setup.notice)
+    events.message(f"building the {spec.name} env ...")
+    env = make_env(spec)
+    length = env.episode_length
+    stored_config = read_run_config(run_dir) if setup.resume else None
+    if stored_config is not None:
+        _check_stored_sizes(stored_config, env, run_dir)
+    init = jax.jit(functools.partial(init_train_state, env=env, config=cfg))
+    key = jax.random.PRNGKey(spec.seed)
+    shapes = jax.eval_shape(init, key)
+    _check_memory(env, cfg, shapes, events)
+    if not setup.resume:
+        _write_new_config(setup, env)
+
+    with contextlib.ExitStack() as stack:
+        checkpointer = stack.enter_context(
+            Checkpointer(run_dir / "checkpoints", max_to_keep=setup.keep_checkpoints)
+        )
+        latest = checkpointer.latest_epoch()
+        if latest is not None and latest >= spec.epochs:
+            events.message(
+                f"{run_dir} already finished {latest} of {spec.epochs} epochs: "
+                "pass --epochs N to train further"
+            )
+            return RunResult(run_dir=run_dir, epoch=latest)
+        if latest is None:
+            ts, wall_offset = init(key), 0.0
+        else:
+            ts, wall_offset = _restore(checkpointer, latest, shapes, env, cfg, events)
+        first_epoch = int(ts.epochs)
+        if stored_config is not None:
+            _record_resume(setup, stored_config, first_epoch)
+
+        csv_log = MetricsCSV(run_dir / "metrics.csv")
+        if dropped := csv_log.truncate_after(first_epoch):
+            events.message(f"dropped {dropped} metrics.csv rows logged after epoch {first_epoch}")
+        purge_step = env_steps(ts, length) + 1 if first_epoch else None
+        tb = TensorBoardLog(run_dir / "tb", purge_step=purge_step)
+        stack.callback(tb.close)
+
+        cache = f" in {setup.jax_cache_dir}" if setup.jax_cache_dir else ""
+        events.message(
+            f"compiling the training epoch and the evaluation (first time takes "
+            f"{compile_hint(spec, jax.default_backend())}; later runs load them from the JAX "
+            f"cache{cache}) ..."
+        )
+        compile_start = time.perf_counter()
+        train_epoch, evaluate = compile_functions(env, cfg, ts)
+        compile_seconds = time.perf_counter() - compile_start
+        events.message(f"compiled in {compile_seconds:.1f} s")
+        _check_compiled_memory({"train epoch": train_epoch, "evaluation": evaluate}, shapes, events)
+
+        train_steps, _ = resources.env_steps_per_epoch(spec)
+        result = RunResult(run_dir=run_dir, epoch=first_epoch)
+        events.start(first_epoch, spec.epochs)
+        stop = stack.enter_context(GracefulStop())
+        for epoch in range(first_epoch + 1, spec.epochs + 1):
+            if setup.debug_nan_epoch == epoch:
+                ts = _poison(ts)
+            start = time.perf_counter()
+            ts, metrics = train_epoch(ts)
+            metrics = {k: float(v) for k, v in jax.device_get(metrics).items()}
+            epoch_seconds = time.perf_counter() - start
+            if error := _nonfinite_error(metrics, epoch, cfg, checkpointer):
+                raise error
+            start = time.perf_counter()
+            test = jax.device_get(
+                evaluate(ts.actor_params, ts.normalizer, eval_key(spec.seed, epoch))
+            )
+            eval_seconds = time.perf_counter() - start
+            record = {
+                "epoch": epoch,
+                "env_steps": env_steps(ts, length),
+                "episodes": int(ts.episodes),
+                "updates": int(ts.updates),
+                "wall_time": wall_offset + time.perf_counter() - process_start,
+                "compile_seconds": compile_seconds if epoch == first_epoch + 1 else 0.0,
+                "epoch_seconds": epoch_seconds,
+                "eval_seconds": eval_seconds,
+                "env_steps_per_s": train_steps / epoch_seconds,
+                **metrics,
+                **{f"test/{k}": float(v) for k, v in test.items()},
+            }
+            meta = {k: record[k] for k in ("epoch", "env_steps", "wall_time")}
+            checkpointer.save(epoch, ts, meta, save_buffer=spec.save_buffer)
+            csv_log.append(record)
+            tb.write(record)
+            result.records.append(record)
+            result.epoch = epoch
+            events.epoch(record)
+            if stop.requested:
+                result.stopped_by = stop.signum
+                break
+    return result

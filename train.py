@@ -1,0 +1,355 @@
+"""Train DDPG + HER on the MJX Fetch pick-and-place task (S1/S2, sparse/dense rewards).
+
+    python train.py --scenario s2 --reward sparse --num-envs 4096 --epochs 100
+    python train.py --resume runs/s2-sparse-20261214-120000 --epochs 200
+
+Each epoch trains n_cycles cycles (rollouts of all envs, then n_batches
+updates), evaluates the deterministic policy, saves a checkpoint and logs a
+row. A run directory holds config.json, metrics.csv, tb/ (TensorBoard) and
+checkpoints/. Ctrl-C (or SIGTERM) stops after the current epoch with a
+checkpoint written; a second one aborts at once. The logic is in
+ddpg_jax.run; this file parses arguments and prints.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import dataclasses
+import io
+import sys
+import types
+import typing
+
+# ddpg_jax imports brax, which imports mujoco.mjx: silence its "Failed to import warp" prints.
+with contextlib.redirect_stdout(io.StringIO()):
+    from ddpg_jax.config import (
+        NOISE_TYPES,
+        REPLAY_STRATEGIES,
+        DDPGConfig,
+        default_config,
+        paper_config,
+    )
+
+# Every DDPGConfig field gets a flag; this is its help text (test_train_cli checks coverage).
+DDPG_HELP = {
+    "hidden_sizes": "hidden layer widths of actor and critic, e.g. 256 256 256 (the paper's 4 layers)",
+    "actor_lr": "actor Adam learning rate",
+    "critic_lr": "critic Adam learning rate",
+    "max_grad_norm": "clip each network's gradient to this global norm ('none': no clipping)",
+    "batch_size": "transitions per gradient update",
+    "n_batches": "gradient updates (critic + actor Adam steps) per cycle",
+    "n_cycles": "cycles per epoch; a cycle is rollouts of all envs, then the updates",
+    "num_envs": "parallel envs per rollout",
+    "rollouts_per_cycle": "rollouts of num_envs envs per cycle",
+    "n_test_rollouts": "episodes of the deterministic policy per evaluation (test success)",
+    "polyak": "target <- polyak * target + (1 - polyak) * online, in [0, 1)",
+    "target_update_every": "updates between polyak steps ('none': one step per cycle, baselines)",
+    "gamma": "discount ('none': 1 - 1/T, baselines)",
+    "clip_target": "clip critic targets to [reward-min, reward-max] / (1 - gamma)",
+    "reward_min": "lowest one-step reward, for the target clip ('none': open); default: the env's",
+    "reward_max": "highest one-step reward, for the target clip ('none': open); default: the env's",
+    "action_l2": "weight of mean(mu(s)^2) in the actor loss",
+    "clip_obs": "clip observations and goals to +-clip_obs before normalising",
+    "norm_clip": "clip normalised inputs to +-norm_clip",
+    "norm_eps": "floor of the normaliser's std",
+    "replay_strategy": "HER relabelling: 'future' (k future goals), 'final', or 'none' (no HER)",
+    "replay_k": "HER ratio: relabel with probability 1 - 1/(1 + k)",
+    "buffer_size": "replay capacity in transitions (whole episodes), e.g. 1e6",
+    "noise_type": "exploration noise: 'gaussian' (noise-eps) or 'ou' (Ornstein-Uhlenbeck)",
+    "noise_eps": "std of the Gaussian action noise",
+    "random_eps": "probability of a uniform random action",
+    "ou_theta": "OU mean reversion",
+    "ou_sigma": "OU noise scale",
+}
+DDPG_CHOICES = {"replay_strategy": REPLAY_STRATEGIES, "noise_type": NOISE_TYPES}
+DDPG_ALIASES = {
+    "n_cycles": ["--cycles-per-epoch"],
+    "n_batches": ["--batches-per-cycle"],
+    "n_test_rollouts": ["--eval-episodes"],
+}
+# The EnvConfig fields that matter for training, with their help.
+ENV_HELP = {
+    "episode_length": ("int", "steps per episode T (Fetch: 100; point env: 16)"),
+    "action_mode": ("str", "'gripper': 4-D actions (Gymnasium); 'fingers': 5-D (the paper)"),
+    "dense_obstacle_term": (
+        "str",
+        "dense S2 obstacle term: 'proximity' (penalise nearing it) or 'literal' (eq. 2 as printed)",
+    ),
+    "c1": ("float", "dense reward gain on the block-target distance"),
+    "c2": ("float", "dense reward gain on the obstacle term"),
+    "c3": ("float", "gain of the joint-speed penalty c3 * |qdot|^2 (eq. 3; 0: off)"),
+    "distance_threshold": ("float", "success radius around the target (m)"),
+    "obstacle_threshold": (
+        "float",
+        "obstacle distance below which the sparse reward penalises (m)",
+    ),
+    "timestep": ("float|none", "physics timestep (s; 'none': the XML's)"),
+    "solver_iterations": ("int|none", "MJX solver iterations ('none': the XML's)"),
+    "solver_ls_iterations": ("int|none", "MJX line-search iterations ('none': the XML's)"),
+}
+ENV_CHOICES = {
+    "action_mode": ("gripper", "fingers"),
+    "dense_obstacle_term": ("proximity", "literal"),
+}
+
+
+class UsageError(Exception):
+    pass
+
+
+class Parser(argparse.ArgumentParser):
+    """Bad arguments raise UsageError (printed as one line) instead of usage + exit."""
+
+    def error(self, message):
+        raise UsageError(message)
+
+
+def parse_int(text: str) -> int:
+    """'4096', '1_000_000' or '1e6'."""
+    try:
+        return int(text.replace("_", ""))
+    except ValueError:
+        value = float(text)
+        if not value.is_integer():
+            raise argparse.ArgumentTypeError(f"not an int: {text!r}") from None
+        return int(value)
+
+
+def optional(parse):
+    def parse_optional(text: str):
+        return None if text.lower() == "none" else parse(text)
+
+    parse_optional.__name__ = parse.__name__
+    return parse_optional
+
+
+SCALARS = {int: parse_int, float: float, str: str}
+
+
+def add_field_flag(group, name, hint, help_text, choices=None, aliases=()):
+    """A flag for a config field of type ``hint`` (int, float, str, bool, X | None, tuple[int, ...])."""
+    flags = ["--" + name.replace("_", "-"), *aliases]
+    args = typing.get_args(hint)
+    if hint is bool:
+        group.add_argument(*flags, dest=name, action=argparse.BooleanOptionalAction, help=help_text)
+    elif typing.get_origin(hint) is tuple:
+        group.add_argument(*flags, dest=name, nargs="+", type=SCALARS[args[0]], help=help_text)
+    elif isinstance(hint, types.UnionType) and type(None) in args:
+        (inner,) = [a for a in args if a is not type(None)]
+        parse = optional(SCALARS[inner])
+        group.add_argument(
+            *flags, dest=name, type=parse, metavar=inner.__name__.upper(), help=help_text
+        )
+    elif hint in SCALARS:
+        group.add_argument(*flags, dest=name, type=SCALARS[hint], choices=choices, help=help_text)
+    else:
+        raise TypeError(f"no flag type for {name}: {hint!r}")
+
+
+def _default_text(name: str) -> str:
+    if name in ("reward_min", "reward_max"):
+        return ""
+    default, paper = getattr(default_config(), name), getattr(paper_config(), name)
+    show = lambda v: " ".join(map(str, v)) if isinstance(v, tuple) else str(v)
+    if default == paper:
+        return f" [{show(default)}]"
+    return f" [default: {show(default)}, paper: {show(paper)}]"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = Parser(
+        prog="train.py",
+        description=__doc__.split("\n\n")[0],
+        argument_default=argparse.SUPPRESS,  # only given options reach ddpg_jax.run
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    run = parser.add_argument_group("run")
+    run.add_argument(
+        "--scenario", choices=("s1", "s2"), help="s1: no obstacle; s2: moving obstacle [s1]"
+    )
+    run.add_argument(
+        "--reward", choices=("sparse", "dense"), help="eq. 1 or eq. 2 of the paper [sparse]"
+    )
+    run.add_argument(
+        "--preset",
+        choices=("default", "paper"),
+        help="DDPG hyper-parameters: 'default' (thousands of GPU envs) or 'paper' (S2, 2 envs) [default]",
+    )
+    run.add_argument(
+        "--epochs", type=parse_int, help="total epochs of the run [default: 100, paper: 500]"
+    )
+    run.add_argument("--seed", type=parse_int, help="RNG seed [0]")
+    run.add_argument(
+        "--run-dir", help="where the run's files go [runs/<scenario>-<reward>-<timestamp>]"
+    )
+    run.add_argument(
+        "--resume",
+        nargs="?",
+        const=True,
+        metavar="RUN_DIR",
+        help="continue the run in RUN_DIR (or --run-dir) from its last checkpoint; "
+        "--epochs sets the new total",
+    )
+    run.add_argument(
+        "--save-buffer",
+        action="store_true",
+        help="store the replay buffer in each checkpoint (exact resume)",
+    )
+    run.add_argument("--keep-checkpoints", type=parse_int, help="checkpoints kept [3]")
+    run.add_argument(
+        "--jax-cache-dir",
+        help="JAX persistent compilation cache ('none': off) [~/.cache/mjx_fetch_her/jax]",
+    )
+    run.add_argument(
+        "--allow-slow-cpu",
+        action="store_true",
+        help="without a GPU/TPU, run the requested configuration anyway instead of a small one",
+    )
+    run.add_argument(
+        "--env",
+        choices=("fetch", "point"),
+        help="'point': the tiny PointReach env (tests, debugging) [fetch]",
+    )
+    run.add_argument("--debug-nan-epoch", type=parse_int, help=argparse.SUPPRESS)
+
+    hints = typing.get_type_hints(DDPGConfig)
+    ddpg = parser.add_argument_group("DDPG + HER (DDPGConfig; defaults from --preset)")
+    for field in dataclasses.fields(DDPGConfig):
+        add_field_flag(
+            ddpg,
+            field.name,
+            hints[field.name],
+            DDPG_HELP[field.name] + _default_text(field.name),
+            choices=DDPG_CHOICES.get(field.name),
+            aliases=DDPG_ALIASES.get(field.name, ()),
+        )
+    env = parser.add_argument_group("environment (EnvConfig)")
+    env_hints = {
+        "int": int,
+        "float": float,
+        "str": str,
+        "float|none": float | None,
+        "int|none": int | None,
+    }
+    for name, (hint, help_text) in ENV_HELP.items():
+        add_field_flag(env, name, env_hints[hint], help_text, choices=ENV_CHOICES.get(name))
+    return parser
+
+
+# ------------------------------------------------------------------ printing
+
+
+def _si(value: float) -> str:
+    for unit, scale in (("G", 1e9), ("M", 1e6), ("k", 1e3)):
+        if abs(value) >= scale:
+            return f"{value / scale:.3g}{unit}"
+    return f"{value:.0f}"
+
+
+def format_epoch(record: dict, total_epochs: int, has_obstacle: bool) -> str:
+    parts = [
+        f"epoch {record['epoch']:>{len(str(total_epochs))}}/{total_epochs}",
+        f"steps {_si(record['env_steps'])}",
+        f"train {record.get('rollout/is_success', float('nan')):.3f}",
+        f"test {record.get('test/is_success', float('nan')):.3f}",
+    ]
+    if has_obstacle:
+        parts.append(f"collide {record.get('test/collided', float('nan')):.3f}")
+    parts += [
+        f"actor {record['loss/actor']:.4g}",
+        f"critic {record['loss/critic']:.4g}",
+        f"Q {record['q/policy']:.4g}",
+        f"{_si(record['env_steps_per_s'])} steps/s",
+    ]
+    if record.get("health/dropped_episodes", 0) > 0:
+        parts.append(
+            f"dropped {record['health/dropped_episodes']:.0f} episodes (non-finite physics)"
+        )
+    return " | ".join(parts)
+
+
+class Console:
+    """Messages and epoch lines on stdout, a tqdm bar over epochs on stderr."""
+
+    def __init__(self, has_obstacle: bool = False):
+        self.has_obstacle = has_obstacle
+        self.total = 0
+        self.bar = None
+
+    def message(self, text: str) -> None:
+        self._write(text)
+
+    def start(self, first_epoch: int, total_epochs: int) -> None:
+        from tqdm import tqdm
+
+        self.total = total_epochs
+        self.bar = tqdm(
+            total=total_epochs,
+            initial=first_epoch,
+            unit="epoch",
+            file=sys.stderr,
+            dynamic_ncols=True,
+            disable=None,  # no bar when stderr is not a terminal (log files)
+        )
+
+    def epoch(self, record: dict) -> None:
+        if self.bar is not None:
+            self.bar.update(1)
+        self._write(format_epoch(record, self.total, self.has_obstacle))
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+    def _write(self, text: str) -> None:
+        from tqdm import tqdm
+
+        tqdm.write(text, file=sys.stdout)
+        sys.stdout.flush()
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        options = vars(build_parser().parse_args(argv))
+    except UsageError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except SystemExit as e:  # --help
+        return int(e.code or 0)
+
+    from ddpg_jax import run
+
+    console = Console()
+    try:
+        setup = run.plan_run(options)
+        console.has_obstacle = setup.spec.has_obstacle
+        result = run.train(setup, console)
+    except run.RunError as e:
+        console.close()
+        print(f"error: {e}", file=sys.stderr)
+        return e.exit_code
+    except KeyboardInterrupt:
+        console.close()
+        print("error: interrupted before the first epoch (no new checkpoint)", file=sys.stderr)
+        return 130
+    console.close()
+    if result.stopped_by is not None:
+        print(
+            f"stopped after epoch {result.epoch} (checkpoint saved); continue with: "
+            f"python train.py --resume {result.run_dir}"
+        )
+        return 128 + int(result.stopped_by)
+    last = result.records[-1] if result.records else None
+    summary = f"done: epoch {result.epoch} of {setup.spec.epochs} in {result.run_dir}"
+    if last is not None:
+        summary += (
+            f" (test success {last['test/is_success']:.3f}, {_si(last['env_steps'])} env steps)"
+        )
+    print(summary)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
