@@ -1,0 +1,387 @@
+"""train.py end to end on CPU: files of a run, exact resume, clean failures, signals.
+
+Most runs use the PointReach env (``--env point``) and call ``train.main`` in
+this process (one JAX start-up; the persistent compilation cache in a tmp dir
+makes repeated compiles cheap). The SIGINT test needs a subprocess; one smoke
+test trains the real MJX Fetch env for one tiny epoch.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.util
+import io
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from ddpg_jax import resources
+from ddpg_jax import run as run_lib
+from ddpg_jax.checkpoint import Checkpointer
+from ddpg_jax.run_logging import TIMING_COLUMNS, read_metrics_csv
+
+ROOT = Path(__file__).resolve().parents[1]
+TRAIN_PY = ROOT / "train.py"
+
+_spec = importlib.util.spec_from_file_location("train_cli", TRAIN_PY)
+train_cli = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(train_cli)
+
+POINT = [
+    "--env", "point",
+    "--hidden-sizes", "32", "32",
+    "--num-envs", "8",
+    "--n-cycles", "2",
+    "--n-batches", "5",
+    "--batch-size", "64",
+    "--buffer-size", "2000",
+    "--eval-episodes", "16",
+]  # fmt: skip
+
+
+@pytest.fixture(scope="session")
+def jax_cache(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("jax_cache")
+
+
+def cli(*args, cache: Path) -> tuple[int, str, str]:
+    """train.main(args) in this process -> (exit code, stdout, stderr)."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = train_cli.main([*map(str, args), "--jax-cache-dir", str(cache)])
+    return code, out.getvalue(), err.getvalue()
+
+
+def snapshot(path: Path) -> dict:
+    """Every file under path with its size and mtime: what 'nothing overwritten' compares."""
+    if not path.exists():
+        return {}
+    return {
+        str(p.relative_to(path)): (p.stat().st_size, p.stat().st_mtime_ns)
+        for p in sorted(path.rglob("*"))
+        if p.is_file()
+    }
+
+
+def without_timing(rows: list[dict]) -> list[dict]:
+    return [{k: v for k, v in row.items() if k not in TIMING_COLUMNS} for row in rows]
+
+
+def checkpoint_epochs(run_dir: Path) -> list[int]:
+    with Checkpointer(run_dir / "checkpoints") as ckpt:
+        return ckpt.epochs()
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory, jax_cache) -> dict:
+    """A straight 4-epoch run, and a 2-epoch run (files snapshotted) resumed to 4."""
+    base = tmp_path_factory.mktemp("runs")
+    straight, split = base / "straight", base / "split"
+    result = {}
+    start = time.perf_counter()
+    result["straight"] = cli(
+        *POINT, "--epochs", 4, "--save-buffer", "--run-dir", straight, cache=jax_cache
+    )
+    result["first"] = cli(
+        *POINT, "--epochs", 2, "--save-buffer", "--run-dir", split, cache=jax_cache
+    )
+    result["first_rows"] = read_metrics_csv(split / "metrics.csv")
+    result["first_config"] = json.loads((split / "config.json").read_text())
+    result["first_checkpoints"] = checkpoint_epochs(split)
+    result["first_tb"] = sorted(p.name for p in (split / "tb").iterdir())
+    result["resumed"] = cli("--resume", split, "--epochs", 4, cache=jax_cache)
+    result["seconds"] = time.perf_counter() - start
+    result.update(straight_dir=straight, split_dir=split)
+    return result
+
+
+def test_short_run_writes_config_metrics_tensorboard_and_checkpoints(runs):
+    code, out, err = runs["first"]
+    assert code == 0, err
+    assert "compiling the training epoch" in out
+    epoch_lines = [line for line in out.splitlines() if line.startswith("epoch ")]
+    assert len(epoch_lines) == 2 and "test " in epoch_lines[0] and "steps/s" in epoch_lines[0]
+
+    config = runs["first_config"]
+    assert config["spec"]["env"] == "point" and config["spec"]["epochs"] == 2
+    assert config["spec"]["ddpg"]["num_envs"] == 8 and config["spec"]["ddpg"]["hidden_sizes"] == [
+        32,
+        32,
+    ]
+    assert config["env_sizes"] == {
+        "observation_size": 2,
+        "goal_size": 2,
+        "action_size": 2,
+        "episode_length": 16,
+    }
+    assert config["versions"]["jax"] and config["device"]["backend"] == "cpu"
+    assert config["args"]["save_buffer"] is True
+
+    rows = runs["first_rows"]
+    assert [int(r["epoch"]) for r in rows] == [1, 2]
+    assert int(rows[-1]["env_steps"]) == 2 * 2 * 8 * 16
+    for column in ("wall_time", "env_steps_per_s", "loss/critic", "q/policy", "test/is_success",
+                   "rollout/is_success", "health/dropped_episodes"):  # fmt: skip
+        assert column in rows[0], column
+    assert float(rows[0]["compile_seconds"]) > 0 and float(rows[1]["compile_seconds"]) == 0
+    assert (
+        float(rows[1]["wall_time"])
+        > float(rows[0]["wall_time"])
+        > float(rows[0]["compile_seconds"])
+    )
+
+    assert any(name.startswith("events.out.tfevents") for name in runs["first_tb"])
+    assert runs["first_checkpoints"] == [1, 2]
+
+
+def test_resume_continues_the_epoch_counter_and_appends_rows(runs):
+    code, out, err = runs["resumed"]
+    assert code == 0, err
+    assert "restoring epoch 2" in out
+    rows = read_metrics_csv(runs["split_dir"] / "metrics.csv")
+    assert [int(r["epoch"]) for r in rows] == [1, 2, 3, 4]
+    assert rows[:2] == runs["first_rows"]
+    assert float(rows[2]["wall_time"]) > float(rows[1]["wall_time"])  # wall clock continues
+    assert checkpoint_epochs(runs["split_dir"]) == [2, 3, 4]  # the last 3 kept
+    config = json.loads((runs["split_dir"] / "config.json").read_text())
+    assert config["spec"]["epochs"] == 4 and config["resumes"][0]["from_epoch"] == 2
+
+
+def test_resume_with_saved_buffer_reproduces_the_straight_run_exactly(runs):
+    assert runs["straight"][0] == 0, runs["straight"][2]
+    straight = read_metrics_csv(runs["straight_dir"] / "metrics.csv")
+    resumed = read_metrics_csv(runs["split_dir"] / "metrics.csv")
+    assert len(straight) == len(resumed) == 4
+    assert without_timing(resumed) == without_timing(straight)  # bit-exact: floats are repr'd
+    print(f"straight + split + resume: {runs['seconds']:.1f} s")
+
+
+def test_resume_of_a_finished_run_trains_nothing(runs, jax_cache):
+    before = snapshot(runs["split_dir"] / "checkpoints")
+    code, out, _ = cli("--resume", runs["split_dir"], cache=jax_cache)
+    assert code == 0 and "already finished 4 of 4 epochs" in out
+    assert snapshot(runs["split_dir"] / "checkpoints") == before
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--num-envs", "0"], "--num-envs: DDPGConfig.num_envs must be a positive int"),
+        (["--polyak", "2"], "--polyak: DDPGConfig.polyak must be in [0, 1)"),
+        (["--gamma", "1.5"], "--gamma"),
+        (["--scenario", "s3"], "argument --scenario: invalid choice: 's3'"),
+        (["--env", "fetch", "--c1", "-1"], "--c1: c1 must be finite and >= 0"),
+        (["--epochs", "0"], "--epochs must be a positive int"),
+        (["--buffer-size", "8"], "--buffer-size: buffer_size: 8 transitions hold 0 episodes"),
+        (["--scenario", "s2"], "--scenario applies to --env fetch only"),
+        (["--buffer-size", "1e13"], "with this buffer at most"),
+    ],
+)
+def test_bad_arguments_fail_with_one_line_and_create_nothing(tmp_path, jax_cache, args, message):
+    run_dir = tmp_path / "run"
+    code, out, err = cli(*POINT, "--run-dir", run_dir, *args, cache=jax_cache)
+    assert code == 2
+    assert err.count("\n") == 1 and err.startswith("error: ") and message in err, err
+    assert not run_dir.exists()
+
+
+def test_memory_error_says_how_many_envs_and_how_large_a_buffer_fit(tmp_path, jax_cache):
+    code, _, err = cli(
+        *POINT, "--run-dir", tmp_path / "run", "--buffer-size", "1e13", cache=jax_cache
+    )
+    assert code == 2 and "--num-envs" in err and "transitions fits (--buffer-size)" in err
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        ([], "already holds a run: pass --resume"),  # fresh run into a used directory
+        (["--resume", None, "--num-envs", "4"], "num_envs 8 (stored) vs 4 (requested)"),
+        (["--resume", None, "--episode-length", "8"], "episode_length 16 (stored) vs 8"),
+        (["--resume", None, "--seed", "1"], "seed 0 (stored) vs 1"),
+        (["--resume", None, "--env", "fetch"], "env 'point' (stored) vs 'fetch'"),
+        (["--resume", None, "--run-dir", "elsewhere"], "name different runs"),
+    ],
+)
+def test_used_run_dir_and_mismatched_resume_fail_and_overwrite_nothing(
+    runs, jax_cache, args, message
+):
+    run_dir = runs["split_dir"]
+    before = snapshot(run_dir)
+    args = [run_dir if a is None else a for a in args]
+    if "--resume" in args:
+        code, _, err = cli(*args, cache=jax_cache)
+    else:
+        code, _, err = cli(*POINT, "--run-dir", run_dir, *args, cache=jax_cache)
+    assert code == 2
+    assert err.count("\n") == 1 and err.startswith("error: ") and message in err, err
+    assert snapshot(run_dir) == before
+
+
+def test_resume_without_a_run_fails(tmp_path, jax_cache):
+    code, _, err = cli("--resume", tmp_path, cache=jax_cache)
+    assert code == 2 and "holds no run to resume" in err and err.count("\n") == 1
+    code, _, err = cli("--resume", cache=jax_cache)
+    assert code == 2 and err == "error: --resume needs a run directory: --resume RUN_DIR\n"
+
+
+def test_nonfinite_loss_stops_with_a_message_and_keeps_the_last_good_checkpoint(
+    tmp_path, jax_cache
+):
+    run_dir = tmp_path / "run"
+    code, out, err = cli(
+        *POINT, "--epochs", 3, "--run-dir", run_dir, "--debug-nan-epoch", 2, cache=jax_cache
+    )
+    assert code == 3
+    last = err.strip().splitlines()[-1]
+    assert last.startswith("error: non-finite loss in epoch 2: 10 of 10 updates"), err
+    assert "last good checkpoint is epoch 1" in last
+    assert checkpoint_epochs(run_dir) == [1]
+    assert [int(r["epoch"]) for r in read_metrics_csv(run_dir / "metrics.csv")] == [1]
+    # The good state resumes: epoch 2 trains normally from the epoch-1 checkpoint.
+    code, _, err = cli("--resume", run_dir, "--epochs", 2, cache=jax_cache)
+    assert code == 0, err
+    assert [int(r["epoch"]) for r in read_metrics_csv(run_dir / "metrics.csv")] == [1, 2]
+
+
+def test_sigint_ends_after_the_epoch_with_a_checkpoint_that_resume_picks_up(tmp_path, jax_cache):
+    run_dir = tmp_path / "run"
+    command = [
+        sys.executable,
+        str(TRAIN_PY),
+        *POINT,
+        "--epochs",
+        "100000",
+        "--run-dir",
+        str(run_dir),
+    ]
+    command += ["--jax-cache-dir", str(jax_cache)]
+    process = subprocess.Popen(
+        command,
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
+    try:
+        for line in process.stdout:
+            if line.startswith("epoch "):
+                break
+        process.send_signal(signal.SIGINT)
+        out, err = process.communicate(timeout=60)
+    finally:
+        process.kill()
+    assert process.returncode == 128 + signal.SIGINT, err
+    assert "SIGINT: stopping after the current epoch" in err
+    assert "continue with: python train.py --resume" in out
+    epochs = checkpoint_epochs(run_dir)
+    rows = read_metrics_csv(run_dir / "metrics.csv")
+    assert epochs and epochs[-1] == len(rows) == int(rows[-1]["epoch"])
+
+    done = epochs[-1]
+    code, out, err = cli("--resume", run_dir, "--epochs", done + 1, cache=jax_cache)
+    assert code == 0, err
+    assert f"restoring epoch {done}" in out
+    assert [int(r["epoch"]) for r in read_metrics_csv(run_dir / "metrics.csv")][-1] == done + 1
+
+
+def test_every_ddpg_config_field_has_a_documented_flag():
+    parser = train_cli.build_parser()
+    text = parser.format_help()
+    for name in run_lib.DDPG_FIELDS:
+        assert "--" + name.replace("_", "-") in text, name
+    for flag in ("--scenario", "--reward", "--num-envs", "--epochs", "--preset", "--seed",
+                 "--run-dir", "--resume", "--save-buffer", "--eval-episodes", "--episode-length",
+                 "--action-mode", "--dense-obstacle-term", "--c1", "--c2", "--c3",
+                 "--allow-slow-cpu", "--jax-cache-dir", "--batches-per-cycle",
+                 "--cycles-per-epoch"):  # fmt: skip
+        assert flag in text, flag
+    options = vars(
+        parser.parse_args(
+            [
+                "--hidden-sizes",
+                "64",
+                "64",
+                "--gamma",
+                "none",
+                "--no-clip-target",
+                "--buffer-size",
+                "1e6",
+                "--eval-episodes",
+                "7",
+                "--resume",
+            ]  # fmt: skip
+        )
+    )
+    assert options == {
+        "hidden_sizes": [64, 64],
+        "gamma": None,
+        "clip_target": False,
+        "buffer_size": 1_000_000,
+        "n_test_rollouts": 7,
+        "resume": True,
+    }
+
+
+def test_cpu_without_accelerator_runs_a_small_fetch_config_unless_allowed(tmp_path):
+    options = {"scenario": "s2", "run_dir": str(tmp_path / "r")}
+    setup = run_lib.plan_run(options, backend="cpu")
+    assert "No GPU/TPU found" in setup.notice and "hours" in setup.notice
+    assert "--allow-slow-cpu" in setup.notice
+    spec = setup.spec
+    assert spec.ddpg.num_envs == 2 and spec.episode_length == 10 and spec.epochs == 1
+    assert spec.ddpg.n_cycles == 1 and spec.env_config["scenario"] == "s2"
+    assert resources.estimate_cpu_seconds(spec) < 5 * 60
+
+    slow = run_lib.plan_run({**options, "allow_slow_cpu": True}, backend="cpu")
+    assert slow.spec.ddpg.num_envs == 4096 and "Running a small" not in slow.notice
+    gpu = run_lib.plan_run(options, backend="gpu")
+    assert gpu.notice is None and gpu.spec.ddpg.num_envs == 4096
+    assert not (tmp_path / "r").exists()
+
+
+def test_critic_target_clip_follows_the_env_reward_range(tmp_path):
+    def spec(**options):
+        return run_lib.plan_run({**options, "run_dir": str(tmp_path / "r")}, backend="gpu").spec
+
+    s2 = spec(scenario="s2", gamma=0.98)
+    assert (s2.ddpg.reward_min, s2.ddpg.reward_max) == (-2.0, 0.0)
+    low, high = s2.ddpg.target_bounds(s2.episode_length)
+    assert low == pytest.approx(-2.0 / 0.02) and high == 0.0
+    s1 = spec(scenario="s1")
+    assert s1.ddpg.target_bounds(100) == pytest.approx((-100.0, 0.0))  # γ = 1 - 1/T
+    dense = spec(reward="dense")
+    assert dense.ddpg.reward_min is None and dense.ddpg.reward_max == 0.0
+    literal = spec(scenario="s2", reward="dense", dense_obstacle_term="literal")
+    assert literal.ddpg.reward_min is None and literal.ddpg.reward_max is None
+    assert spec(scenario="s2", reward_min=-3.0).ddpg.reward_min == -3.0  # explicit wins
+
+
+@pytest.mark.slow
+def test_fetch_smoke_run_on_cpu_writes_logs_and_a_checkpoint(tmp_path, jax_cache):
+    run_dir = tmp_path / "fetch"
+    start = time.perf_counter()
+    code, out, err = cli(
+        "--scenario", "s1", "--num-envs", 2, "--episode-length", 5, "--epochs", 1,
+        "--n-cycles", 1, "--n-batches", 2, "--batch-size", 8, "--eval-episodes", 2,
+        "--buffer-size", 1000, "--run-dir", run_dir,
+        cache=jax_cache,
+    )  # fmt: skip
+    seconds = time.perf_counter() - start
+    assert code == 0, err
+    assert "No GPU/TPU found" in out and "Running a small" not in out  # already small
+    config = json.loads((run_dir / "config.json").read_text())
+    assert config["spec"]["env"] == "fetch" and config["spec"]["env_config"]["episode_length"] == 5
+    assert config["env_sizes"]["episode_length"] == 5 and config["env_sizes"]["action_size"] == 4
+    (row,) = read_metrics_csv(run_dir / "metrics.csv")
+    assert int(row["env_steps"]) == 2 * 5 and "test/is_success" in row and "test/collided" in row
+    assert any(p.name.startswith("events.out.tfevents") for p in (run_dir / "tb").iterdir())
+    assert checkpoint_epochs(run_dir) == [1]
+    print(f"fetch smoke run: {seconds:.1f} s")
