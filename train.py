@@ -70,23 +70,20 @@ DDPG_ALIASES = {
 }
 # The EnvConfig fields that matter for training, with their help.
 ENV_HELP = {
-    "episode_length": ("int", "steps per episode T (Fetch: 100; point env: 16)"),
-    "action_mode": ("str", "'gripper': 4-D actions (Gymnasium); 'fingers': 5-D (the paper)"),
+    "episode_length": (int, "steps per episode T (Fetch: 100; point env: 16)"),
+    "action_mode": (str, "'gripper': 4-D actions (Gymnasium); 'fingers': 5-D (the paper)"),
     "dense_obstacle_term": (
-        "str",
+        str,
         "dense S2 obstacle term: 'proximity' (penalise nearing it) or 'literal' (eq. 2 as printed)",
     ),
-    "c1": ("float", "dense reward gain on the block-target distance"),
-    "c2": ("float", "dense reward gain on the obstacle term"),
-    "c3": ("float", "gain of the joint-speed penalty c3 * |qdot|^2 (eq. 3; 0: off)"),
-    "distance_threshold": ("float", "success radius around the target (m)"),
-    "obstacle_threshold": (
-        "float",
-        "obstacle distance below which the sparse reward penalises (m)",
-    ),
-    "timestep": ("float|none", "physics timestep (s; 'none': the XML's)"),
-    "solver_iterations": ("int|none", "MJX solver iterations ('none': the XML's)"),
-    "solver_ls_iterations": ("int|none", "MJX line-search iterations ('none': the XML's)"),
+    "c1": (float, "dense reward gain on the block-target distance"),
+    "c2": (float, "dense reward gain on the obstacle term"),
+    "c3": (float, "gain of the joint-speed penalty c3 * |qdot|^2 (eq. 3; 0: off)"),
+    "distance_threshold": (float, "success radius around the target (m)"),
+    "obstacle_threshold": (float, "sparse S2 penalty when the obstacle is nearer than this (m)"),
+    "timestep": (float | None, "physics timestep (s; 'none': the XML's)"),
+    "solver_iterations": (int | None, "MJX solver iterations ('none': the XML's)"),
+    "solver_ls_iterations": (int | None, "MJX line-search iterations ('none': the XML's)"),
 }
 ENV_CHOICES = {
     "action_mode": ("gripper", "fingers"),
@@ -224,16 +221,9 @@ def build_parser() -> argparse.ArgumentParser:
             choices=DDPG_CHOICES.get(field.name),
             aliases=DDPG_ALIASES.get(field.name, ()),
         )
-    env = parser.add_argument_group("environment (EnvConfig)")
-    env_hints = {
-        "int": int,
-        "float": float,
-        "str": str,
-        "float|none": float | None,
-        "int|none": int | None,
-    }
+    env = parser.add_argument_group("environment (EnvConfig; defaults: its field defaults)")
     for name, (hint, help_text) in ENV_HELP.items():
-        add_field_flag(env, name, env_hints[hint], help_text, choices=ENV_CHOICES.get(name))
+        add_field_flag(env, name, hint, help_text, choices=ENV_CHOICES.get(name))
     return parser
 
 

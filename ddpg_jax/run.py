@@ -24,7 +24,6 @@ Failures a user can fix raise :class:`RunError` with a one-line message.
 
 from __future__ import annotations
 
-import concurrent.futures
 import contextlib
 import dataclasses
 import datetime
@@ -549,15 +548,36 @@ def compile_hint(spec: RunSpec, backend: str) -> str:
 def compile_functions(env, config: DDPGConfig, ts: TrainState):
     """(train_epoch, evaluate), compiled ahead of time for ``ts``'s shapes.
 
-    The two compile in parallel threads (XLA releases the GIL while it
-    compiles): on CPU each MJX compile takes tens of seconds.
+    The two compile in parallel (XLA releases the GIL while it compiles; on CPU
+    each MJX compile takes tens of seconds), in daemon threads so that Ctrl-C
+    does not wait for them.
     """
     train_lowered = _make_train_epoch(env, config).lower(ts)
     eval_lowered = make_evaluate(env, config).lower(ts.actor_params, ts.normalizer, eval_key(0, 0))
-    with concurrent.futures.ThreadPoolExecutor(max_workers=2) as pool:
-        train_future = pool.submit(train_lowered.compile)
-        eval_future = pool.submit(eval_lowered.compile)
-        return train_future.result(), eval_future.result()
+    return _in_daemon_threads(train_lowered.compile, eval_lowered.compile)
+
+
+def _in_daemon_threads(*functions):
+    results, errors = [None] * len(functions), [None] * len(functions)
+
+    def work(i, function):
+        try:
+            results[i] = function()
+        except BaseException as e:  # re-raised in the caller's thread
+            errors[i] = e
+
+    threads = [
+        threading.Thread(target=work, args=(i, f), daemon=True) for i, f in enumerate(functions)
+    ]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        while thread.is_alive():
+            thread.join(0.2)  # short waits: a signal reaches the main thread between them
+    for error in errors:
+        if error is not None:
+            raise error
+    return tuple(results)
 
 
 def _check_memory(env, config: DDPGConfig, shapes: TrainState, events: Events) -> None:
@@ -704,6 +724,9 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
             ts, wall_offset = init(key), 0.0
         else:
             ts, wall_offset = _restore(checkpointer, latest, shapes, env, cfg, events)
+        # Committed to the device, as restored arrays are: fresh and resumed runs then
+        # lower to the same program, which the persistent compilation cache reuses.
+        ts = jax.device_put(ts, jax.sharding.SingleDeviceSharding(jax.devices()[0]))
         first_epoch = int(ts.epochs)
         if stored_config is not None:
             _record_resume(setup, stored_config, first_epoch)

@@ -73,6 +73,10 @@ def without_timing(rows: list[dict]) -> list[dict]:
     return [{k: v for k, v in row.items() if k not in TIMING_COLUMNS} for row in rows]
 
 
+def cached_programs(cache: Path) -> set[str]:
+    return {p.name for p in cache.iterdir() if p.name.startswith("jit_train_epoch")}
+
+
 def checkpoint_epochs(run_dir: Path) -> list[int]:
     with Checkpointer(run_dir / "checkpoints") as ckpt:
         return ckpt.epochs()
@@ -95,7 +99,9 @@ def runs(tmp_path_factory, jax_cache) -> dict:
     result["first_config"] = json.loads((split / "config.json").read_text())
     result["first_checkpoints"] = checkpoint_epochs(split)
     result["first_tb"] = sorted(p.name for p in (split / "tb").iterdir())
+    result["cache_before_resume"] = cached_programs(jax_cache)
     result["resumed"] = cli("--resume", split, "--epochs", 4, cache=jax_cache)
+    result["cache_after_resume"] = cached_programs(jax_cache)
     result["seconds"] = time.perf_counter() - start
     result.update(straight_dir=straight, split_dir=split)
     return result
@@ -151,6 +157,8 @@ def test_resume_continues_the_epoch_counter_and_appends_rows(runs):
     assert checkpoint_epochs(runs["split_dir"]) == [2, 3, 4]  # the last 3 kept
     config = json.loads((runs["split_dir"] / "config.json").read_text())
     assert config["spec"]["epochs"] == 4 and config["resumes"][0]["from_epoch"] == 2
+    # The restored state lowers to the program of the fresh one: the JAX cache serves it.
+    assert runs["cache_after_resume"] == runs["cache_before_resume"]
 
 
 def test_resume_with_saved_buffer_reproduces_the_straight_run_exactly(runs):
@@ -288,7 +296,7 @@ def test_sigint_ends_after_the_epoch_with_a_checkpoint_that_resume_picks_up(tmp_
     done = epochs[-1]
     code, out, err = cli("--resume", run_dir, "--epochs", done + 1, cache=jax_cache)
     assert code == 0, err
-    assert f"restoring epoch {done}" in out
+    assert f"restoring epoch {done}" in out and "holds no replay buffer" in out
     assert [int(r["epoch"]) for r in read_metrics_csv(run_dir / "metrics.csv")][-1] == done + 1
 
 
