@@ -13,6 +13,7 @@ import importlib.util
 import io
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -232,6 +233,19 @@ def test_used_run_dir_and_mismatched_resume_fail_and_overwrite_nothing(
     assert snapshot(run_dir) == before
 
 
+def test_resume_onto_an_env_of_other_sizes_fails_and_overwrites_nothing(runs, tmp_path, jax_cache):
+    run_dir = tmp_path / "copy"
+    shutil.copytree(runs["split_dir"], run_dir)
+    config = json.loads((run_dir / "config.json").read_text())
+    config["env_sizes"]["observation_size"] = 3  # as if the env's observation had changed
+    (run_dir / "config.json").write_text(json.dumps(config))
+    before = snapshot(run_dir)
+    code, _, err = cli("--resume", run_dir, "--epochs", 5, cache=jax_cache)
+    assert code == 2 and err.count("\n") == 1
+    assert "was trained on an env of sizes" in err and "'observation_size': 3" in err
+    assert snapshot(run_dir) == before
+
+
 def test_resume_without_a_run_fails(tmp_path, jax_cache):
     code, _, err = cli("--resume", tmp_path, cache=jax_cache)
     assert code == 2 and "holds no run to resume" in err and err.count("\n") == 1
@@ -393,3 +407,8 @@ def test_fetch_smoke_run_on_cpu_writes_logs_and_a_checkpoint(tmp_path, jax_cache
     assert any(p.name.startswith("events.out.tfevents") for p in (run_dir / "tb").iterdir())
     assert checkpoint_epochs(run_dir) == [1]
     print(f"fetch smoke run: {seconds:.1f} s")
+
+    before = snapshot(run_dir)
+    code, _, err = cli("--resume", run_dir, "--scenario", "s2", cache=jax_cache)
+    assert code == 2 and err.count("\n") == 1 and "scenario 's1' (stored) vs 's2'" in err, err
+    assert snapshot(run_dir) == before
