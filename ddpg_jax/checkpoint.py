@@ -16,6 +16,7 @@ leaves the previous checkpoints intact.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable
 from pathlib import Path
 
@@ -101,3 +102,39 @@ class Checkpointer:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def restore_state_read_only(
+    directory: str | Path, template: TrainState, epoch: int | None = None
+) -> tuple[TrainState, dict, int]:
+    """(state without replay, meta, epoch) of a checkpoint, opened read-only.
+
+    For evaluation: writes nothing under ``directory`` (no ``create``, no
+    cleanup of old steps) and never reads the replay buffer. ``template``'s
+    replay is ignored. Raises FileNotFoundError when there is no checkpoint.
+    """
+    directory = Path(directory).absolute()
+    if not directory.is_dir():
+        raise FileNotFoundError(f"no checkpoint directory {directory}")
+    options = ocp.CheckpointManagerOptions(
+        read_only=True, create=False, max_to_keep=None, save_interval_steps=0
+    )
+    absl_logger = logging.getLogger("absl")
+    level = absl_logger.level
+    absl_logger.setLevel(logging.ERROR)  # "Given directory is read only": as asked
+    try:
+        manager = ocp.CheckpointManager(directory, options=options)
+    finally:
+        absl_logger.setLevel(level)
+    try:
+        epoch = manager.latest_step() if epoch is None else epoch
+        if epoch is None:
+            raise FileNotFoundError(f"no checkpoint in {directory}")
+        items = {
+            "state": ocp.args.StandardRestore(abstract_like(template.replace(replay=None))),
+            "meta": ocp.args.JsonRestore(),
+        }
+        restored = manager.restore(epoch, args=ocp.args.Composite(**items))
+    finally:
+        manager.close()
+    return restored["state"], dict(restored["meta"]), int(epoch)

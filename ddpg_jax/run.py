@@ -792,3 +792,62 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
                 result.stopped_by = stop.signum
                 break
     return result
+
+
+# ------------------------------------------------------------ evaluation
+
+
+@dataclasses.dataclass(frozen=True)
+class PolicyCheckpoint:
+    """What evaluating a run needs: its spec, the env, the last checkpoint's policy."""
+
+    run_dir: Path
+    spec: RunSpec
+    env: Any
+    actor_params: Any
+    normalizer: Any
+    epoch: int
+    meta: dict
+
+
+def load_policy(run_dir: str | Path, epoch: int | None = None) -> PolicyCheckpoint:
+    """Reads config.json, rebuilds the env and restores the actor + normaliser (read-only).
+
+    Raises RunError (one line) for a missing run, a missing or unreadable
+    checkpoint, or one that does not fit the env rebuilt from config.json.
+    """
+    from ddpg_jax.checkpoint import restore_state_read_only
+
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise RunError(f"{run_dir}: no such run directory")
+    path = run_dir / "config.json"
+    if not path.is_file():
+        raise RunError(f"{run_dir} holds no run (no config.json)")
+    stored = read_run_config(run_dir)
+    try:
+        spec = RunSpec.from_dict(stored["spec"])
+    except (KeyError, TypeError, ValueError) as e:
+        raise RunError(f"{path} does not describe a run: {type(e).__name__}: {e}") from None
+    env = make_env(spec)
+    _check_stored_sizes(stored, env, run_dir)
+    init = functools.partial(init_train_state, env=env, config=spec.ddpg)
+    shapes = jax.eval_shape(init, jax.random.PRNGKey(0))
+    checkpoints = run_dir / "checkpoints"
+    try:
+        state, meta, epoch = restore_state_read_only(checkpoints, shapes, epoch)
+    except FileNotFoundError:
+        raise RunError(f"{run_dir} holds no checkpoint (nothing in {checkpoints})") from None
+    except Exception as e:  # orbax reports corrupt files and mismatched trees in many ways
+        text = str(e).strip()
+        first = text.splitlines()[0] if text else type(e).__name__
+        raise RunError(f"cannot restore the checkpoint in {checkpoints}: {first}") from None
+    return PolicyCheckpoint(
+        run_dir=run_dir,
+        spec=spec,
+        env=env,
+        actor_params=state.actor_params,
+        normalizer=state.normalizer,
+        epoch=epoch,
+        meta=meta,
+    )

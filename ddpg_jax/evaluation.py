@@ -1,0 +1,305 @@
+"""Batch evaluation of a trained run: the paper's Table I from many fresh episodes.
+
+:func:`evaluate_run` loads a run's last checkpoint (read-only, through
+:func:`ddpg_jax.run.load_policy`), rebuilds its env from ``config.json`` and
+runs the deterministic policy (no exploration noise) on ``episodes`` fresh
+random episodes, ``chunk`` at a time. Every chunk calls one compiled function
+``chunk_fn(actor_params, normalizer, key, start)``: episode ``i`` resets from
+``fold_in(key, i)`` for ``i`` in ``start + arange(chunk)``, so an episode does
+not depend on the chunk it falls in; the last chunk is padded with episodes
+past the end, which are dropped before counting. Outcomes are counted and the
+distances summed on the host in episode order, so the numbers do not depend
+on the chunking.
+
+Table I columns: success, failed to reach and collision (S2 only), which sum
+to 100 %; each with a 95 % Wilson score interval. Also the mean final
+block-target distance and episodes/s (compile time excluded).
+"""
+
+from __future__ import annotations
+
+import datetime
+import json
+import math
+import os
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ddpg_jax import run as run_lib
+from ddpg_jax.run import RunError
+from ddpg_jax.training import networks_for
+
+Z_95 = 1.959963984540054  # two-sided 95 % normal quantile
+EVAL_STREAM = 0xE7A1  # evaluation keys: fold_in(fold_in(PRNGKey(seed), this), episode)
+DEFAULT_EPISODES = 100_000
+DEFAULT_CHUNK = 8192
+COLUMNS = ("success", "failed_to_reach", "collision")
+COLUMN_TITLES = {
+    "success": "success %",
+    "failed_to_reach": "failed to reach %",
+    "collision": "collision %",
+}
+# Table I of the paper (10^5 test episodes): (success, failed to reach, collision) %.
+PAPER_TABLE = {
+    ("s1", "sparse"): (94.265, 5.735, None),
+    ("s1", "dense"): (36.03, 63.97, None),
+    ("s2", "sparse"): (71.844, 9.618, 18.538),
+    ("s2", "dense"): (16.477, 83.271, 0.252),
+}
+
+
+# ------------------------------------------------------------ statistics
+
+
+def wilson_interval(successes: int, n: int, z: float = Z_95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion, as fractions in [0, 1]."""
+    if n <= 0:
+        raise ValueError(f"n must be positive, got {n}")
+    if not 0 <= successes <= n:
+        raise ValueError(f"successes must be in [0, {n}], got {successes}")
+    p = successes / n
+    z2 = z * z
+    denominator = 1.0 + z2 / n
+    center = (p + z2 / (2 * n)) / denominator
+    half = z / denominator * math.sqrt(p * (1.0 - p) / n + z2 / (4 * n * n))
+    low = 0.0 if successes == 0 else max(0.0, center - half)  # exact at the ends
+    high = 1.0 if successes == n else min(1.0, center + half)
+    return low, high
+
+
+def proportion(count: int, n: int) -> dict:
+    """{count, percent, ci95: [low, high]} (percent)."""
+    low, high = wilson_interval(count, n)
+    return {"count": int(count), "percent": 100.0 * count / n, "ci95": [100 * low, 100 * high]}
+
+
+def outcome_table(outcomes: dict[str, np.ndarray], has_obstacle: bool) -> dict:
+    """Table I columns from per-episode 0/1 outcomes (is_success, collided).
+
+    The columns partition the episodes (they sum to 100 %): success; collision
+    (S2 only) = collided and not a success; failed to reach = the rest.
+    """
+    success = np.asarray(outcomes["is_success"]) > 0.5
+    n = int(success.size)
+    if n == 0:
+        raise ValueError("no episodes")
+    collided = np.asarray(outcomes.get("collided", np.zeros(n))) > 0.5
+    collision = collided & ~success if has_obstacle else np.zeros(n, bool)
+    failed = ~success & ~collision
+    return {
+        "success": proportion(int(success.sum()), n),
+        "failed_to_reach": proportion(int(failed.sum()), n),
+        "collision": proportion(int(collision.sum()), n) if has_obstacle else None,
+    }
+
+
+# ------------------------------------------------------------ the unroll
+
+
+def make_chunk_fn(env, config, chunk: int) -> Callable:
+    """Jitted ``(actor_params, normalizer, key, start) -> per-episode outcomes (chunk,)``.
+
+    ``start`` is traced: every chunk runs the same compiled program.
+    """
+    networks = networks_for(env, config)
+    num_steps = env.episode_length
+
+    def run_chunk(actor_params, normalizer, key, start):
+        index = start + jnp.arange(chunk, dtype=jnp.int32)
+        keys = jax.vmap(lambda i: jax.random.fold_in(key, i))(index)
+        state = jax.vmap(env.reset)(keys)
+
+        def step(state, _):
+            obs = state.obs
+            action = networks.policy(
+                actor_params, normalizer, obs["observation"], obs["desired_goal"]
+            )
+            return jax.vmap(env.step)(state, action), None
+
+        final, _ = jax.lax.scan(step, state, None, length=num_steps)
+        metrics = final.metrics
+        distance = metrics.get("distance")
+        if distance is None:
+            distance = jnp.linalg.norm(
+                final.obs["achieved_goal"] - final.obs["desired_goal"], axis=-1
+            )
+        out = {"is_success": metrics["is_success"], "distance": distance}
+        for name in ("failed_to_reach", "collided", "physics_unstable"):
+            if name in metrics:
+                out[name] = metrics[name]
+        return out
+
+    return jax.jit(run_chunk)
+
+
+def _no_bar(iterable, **_):
+    return iterable
+
+
+def evaluate_policy(
+    policy: run_lib.PolicyCheckpoint,
+    episodes: int,
+    *,
+    seed: int = 0,
+    chunk: int = DEFAULT_CHUNK,
+    progress: Callable | None = None,
+) -> dict:
+    """Table I of ``policy`` on ``episodes`` episodes; see the module docstring.
+
+    ``progress``: a tqdm-like wrapper of the chunk iterator (None: no bar).
+    """
+    check_counts(episodes, chunk)
+    chunk = min(chunk, episodes)
+    env, spec = policy.env, policy.spec
+    key = jax.random.fold_in(jax.random.PRNGKey(seed), EVAL_STREAM)
+    fn = make_chunk_fn(env, spec.ddpg, chunk)
+    start_time = time.perf_counter()
+    compiled = fn.lower(policy.actor_params, policy.normalizer, key, jnp.int32(0)).compile()
+    compile_seconds = time.perf_counter() - start_time
+
+    starts = range(0, episodes, chunk)
+    bar = (progress or _no_bar)(starts, total=len(starts), desc=spec.name, unit="chunk")
+    pieces: list[dict] = []
+    start_time = time.perf_counter()
+    for start in bar:
+        out = compiled(policy.actor_params, policy.normalizer, key, jnp.int32(start))
+        pieces.append(jax.device_get(out))
+    eval_seconds = time.perf_counter() - start_time
+    outcomes = {
+        name: np.concatenate([p[name] for p in pieces])[:episodes] for name in pieces[0]
+    }  # the padding past `episodes` is dropped here
+
+    table = outcome_table(outcomes, spec.has_obstacle)
+    distance = outcomes["distance"].astype(np.float64)
+    unstable = outcomes.get("physics_unstable", np.zeros(episodes))
+    return {
+        **table,
+        "episodes": int(episodes),
+        "mean_final_distance": float(np.mean(distance)),
+        "physics_unstable": int((np.asarray(unstable) > 0.5).sum()),
+        "episodes_per_s": episodes / eval_seconds if eval_seconds > 0 else float("inf"),
+        "eval_seconds": eval_seconds,
+        "compile_seconds": compile_seconds,
+        "seed": int(seed),
+        "chunk": int(chunk),
+        "chunks": len(starts),
+    }
+
+
+def check_counts(episodes, chunk) -> None:
+    for name, value in (("--episodes", episodes), ("--chunk", chunk)):
+        if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+            raise RunError(f"{name} must be a positive int, got {value!r}")
+
+
+# ------------------------------------------------------------ runs and tables
+
+
+def case_of(spec: run_lib.RunSpec) -> tuple[str, str] | None:
+    """(scenario, reward) of a Fetch run (the paper's case), None for other envs."""
+    if spec.env != "fetch":
+        return None
+    return spec.env_config["scenario"], spec.env_config["reward"]
+
+
+def paper_row(case: tuple[str, str] | None) -> dict | None:
+    if case not in PAPER_TABLE:
+        return None
+    values = PAPER_TABLE[case]
+    return {name: value for name, value in zip(COLUMNS, values, strict=True)}
+
+
+def evaluate_run(
+    run_dir: str | Path,
+    episodes: int = DEFAULT_EPISODES,
+    *,
+    seed: int = 0,
+    chunk: int = DEFAULT_CHUNK,
+    progress: Callable | None = None,
+    write: bool = True,
+) -> dict:
+    """Evaluates a run's last checkpoint; writes eval.json and eval.md into the run dir."""
+    check_counts(episodes, chunk)
+    policy = run_lib.load_policy(run_dir)
+    result = evaluate_policy(policy, episodes, seed=seed, chunk=chunk, progress=progress)
+    case = case_of(policy.spec)
+    record = {
+        "run_dir": str(policy.run_dir),
+        "name": policy.spec.name,
+        "env": policy.spec.env,
+        "scenario": case[0] if case else None,
+        "reward": case[1] if case else None,
+        "checkpoint_epoch": policy.epoch,
+        "env_steps": policy.meta.get("env_steps"),
+        **result,
+        "paper": paper_row(case),
+        "device": jax.devices()[0].device_kind,
+        "backend": jax.default_backend(),
+        "time": datetime.datetime.now().isoformat(timespec="seconds"),
+    }
+    if write:
+        _write_text(policy.run_dir / "eval.json", json.dumps(record, indent=2) + "\n")
+        _write_text(policy.run_dir / "eval.md", markdown_table([record]) + "\n")
+    return record
+
+
+def _write_text(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def _cell(column: dict | None) -> str:
+    if column is None:
+        return "n/a"
+    low, high = column["ci95"]
+    return f"{column['percent']:.3f} [{low:.3f}, {high:.3f}]"
+
+
+def _paper_cell(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.3f}"
+
+
+HEADER = (
+    "run",
+    "case",
+    "epoch",
+    "episodes",
+    "success % [95% CI]",
+    "failed to reach % [95% CI]",
+    "collision % [95% CI]",
+    "mean final distance (m)",
+    "episodes/s",
+)
+
+
+def markdown_rows(record: dict, compare_paper: bool = False) -> list[list[str]]:
+    case = f"{record['scenario']} {record['reward']}" if record["scenario"] else record["env"]
+    row = [
+        Path(record["run_dir"]).name,
+        case,
+        str(record["checkpoint_epoch"]),
+        str(record["episodes"]),
+        *(_cell(record[name]) for name in COLUMNS),
+        f"{record['mean_final_distance']:.4f}",
+        f"{record['episodes_per_s']:.0f}",
+    ]
+    rows = [row]
+    if compare_paper:
+        paper = record.get("paper")
+        values = [_paper_cell(paper[name]) for name in COLUMNS] if paper else ["-"] * 3
+        rows.append(["paper (Table I)", case, "-", "100000" if paper else "-", *values, "-", "-"])
+    return rows
+
+
+def markdown_table(records: Sequence[dict], compare_paper: bool = False) -> str:
+    lines = ["| " + " | ".join(HEADER) + " |", "|" + "---|" * len(HEADER)]
+    for record in records:
+        for row in markdown_rows(record, compare_paper):
+            lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines)
