@@ -1,0 +1,259 @@
+"""eval.py on CPU with PointReach: Table I arithmetic, a real run evaluated, chunking, plots,
+clean failures. One tiny run is trained in this process with train.main (tmp JAX cache);
+the MJX Fetch env is never built here."""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.util
+import io
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ddpg_jax import evaluation
+from ddpg_jax import run as run_lib
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _load(name: str, path: Path):
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+train_cli = _load("train_cli_for_eval", ROOT / "train.py")
+eval_cli = _load("eval_cli", ROOT / "eval.py")
+
+POINT = [
+    "--env", "point",
+    "--hidden-sizes", "16", "16",
+    "--num-envs", "4",
+    "--n-cycles", "1",
+    "--n-batches", "2",
+    "--batch-size", "16",
+    "--buffer-size", "1000",
+    "--eval-episodes", "4",
+    "--epochs", "1",
+]  # fmt: skip
+TIMING = ("episodes_per_s", "eval_seconds", "compile_seconds", "time", "chunk", "chunks")
+
+
+def _capture(main, args) -> tuple[int, str, str]:
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main([str(a) for a in args])
+    return code, out.getvalue(), err.getvalue()
+
+
+def evaluate(*args) -> tuple[int, str, str]:
+    return _capture(eval_cli.main, args)
+
+
+def snapshot(path: Path) -> dict:
+    return {
+        str(p.relative_to(path)): (p.stat().st_size, p.stat().st_mtime_ns)
+        for p in sorted(path.rglob("*"))
+        if p.is_file()
+    }
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory) -> Path:
+    base = tmp_path_factory.mktemp("eval")
+    run_dir = base / "point-run"
+    cache = base / "jax_cache"
+    code, _, err = _capture(
+        train_cli.main, [*POINT, "--run-dir", run_dir, "--jax-cache-dir", cache]
+    )
+    assert code == 0, err
+    return run_dir
+
+
+# ------------------------------------------------------------ arithmetic
+
+
+def test_wilson_interval_matches_hand_computed_values():
+    low, high = evaluation.wilson_interval(50, 100)
+    # p = 0.5, z^2/n = 0.0384146: centre 0.5, half 1.959964/1.0384146 * sqrt(0.0025 + 0.00009604)
+    assert low == pytest.approx(0.403832, abs=1e-6) and high == pytest.approx(0.596168, abs=1e-6)
+    low, high = evaluation.wilson_interval(0, 10)
+    # p = 0: upper = (z^2/n) / (1 + z^2/n) = 0.3841459 / 1.3841459
+    assert low == 0.0 and high == pytest.approx(0.277533, abs=1e-6)
+    low, high = evaluation.wilson_interval(10, 10)
+    assert high == 1.0 and low == pytest.approx(1 - 0.277533, abs=1e-6)
+    with pytest.raises(ValueError):
+        evaluation.wilson_interval(1, 0)
+
+
+def test_table_columns_partition_the_episodes():
+    rng = np.random.default_rng(0)
+    n = 1000
+    success = rng.random(n) < 0.6
+    collided = ~success & (rng.random(n) < 0.3)
+    outcomes = {"is_success": success.astype(np.float32), "collided": collided.astype(np.float32)}
+    s2 = evaluation.outcome_table(outcomes, has_obstacle=True)
+    total = sum(s2[c]["percent"] for c in evaluation.COLUMNS)
+    assert total == pytest.approx(100.0)
+    assert s2["success"]["count"] == success.sum() and s2["collision"]["count"] == collided.sum()
+    for column in evaluation.COLUMNS:
+        low, high = s2[column]["ci95"]
+        assert low <= s2[column]["percent"] <= high
+    s1 = evaluation.outcome_table(outcomes, has_obstacle=False)
+    assert s1["collision"] is None
+    assert s1["success"]["percent"] + s1["failed_to_reach"]["percent"] == pytest.approx(100.0)
+
+
+def test_paper_rows_match_each_case():
+    assert evaluation.paper_row(("s2", "sparse")) == {
+        "success": 71.844,
+        "failed_to_reach": 9.618,
+        "collision": 18.538,
+    }
+    assert evaluation.paper_row(("s1", "dense"))["collision"] is None
+    assert evaluation.paper_row(None) is None
+    for values in evaluation.PAPER_TABLE.values():
+        assert sum(v for v in values if v is not None) == pytest.approx(100.0, abs=0.01)
+    column = evaluation.proportion(50, 100)
+    record = {
+        "run_dir": "runs/x",
+        "scenario": "s2",
+        "reward": "dense",
+        "env": "fetch",
+        "checkpoint_epoch": 3,
+        "episodes": 100,
+        "success": column,
+        "failed_to_reach": column,
+        "collision": evaluation.proportion(0, 100),
+        "mean_final_distance": 0.1,
+        "episodes_per_s": 10.0,
+        "paper": evaluation.paper_row(("s2", "dense")),
+    }
+    table = evaluation.markdown_table([record], compare_paper=True)
+    assert "| paper (Table I) | s2 dense | - | 100000 | 16.477 | 83.271 | 0.252 |" in table
+    assert "50.000 [40.383, 59.617]" in table
+
+
+# ------------------------------------------------------------ a real run
+
+
+def test_eval_writes_json_and_markdown_and_leaves_checkpoints_alone(run_dir):
+    before = snapshot(run_dir / "checkpoints")
+    code, out, err = evaluate("--run", run_dir, "--episodes", 100, "--chunk", 64, "--compare-paper")
+    assert code == 0, err
+    assert snapshot(run_dir / "checkpoints") == before
+    record = json.loads((run_dir / "eval.json").read_text())
+    for key in ("success", "failed_to_reach", "collision", "mean_final_distance",
+                "episodes_per_s", "episodes", "checkpoint_epoch", "seed", "paper"):  # fmt: skip
+        assert key in record, key
+    assert record["episodes"] == 100 and record["checkpoint_epoch"] == 1
+    assert record["collision"] is None and record["paper"] is None  # PointReach: no case
+    for column in ("success", "failed_to_reach"):
+        value = record[column]
+        assert 0 <= value["ci95"][0] <= value["percent"] <= value["ci95"][1] <= 100
+    assert record["success"]["count"] + record["failed_to_reach"]["count"] == 100
+    assert record["mean_final_distance"] >= 0 and record["episodes_per_s"] > 0
+    markdown = (run_dir / "eval.md").read_text()
+    assert markdown.startswith("| run | case |") and "| point-run | point | 1 | 100 |" in markdown
+    assert "| point-run | point | 1 | 100 |" in out and "paper (Table I)" in out
+
+
+def test_chunking_does_not_change_the_numbers(run_dir):
+    policy = run_lib.load_policy(run_dir)
+    one = evaluation.evaluate_policy(policy, 100, seed=3, chunk=100)
+    three = evaluation.evaluate_policy(policy, 100, seed=3, chunk=40)  # 120 run, 20 dropped
+    assert three["chunks"] == 3 and one["chunks"] == 1
+    strip = lambda r: {  # noqa: E731
+        k: v for k, v in r.items() if k not in (*TIMING, "mean_final_distance")
+    }
+    assert strip(one) == strip(three)  # counts and intervals: identical
+    # Each episode is the same one in both; XLA may round a float32 matmul of another batch
+    # size differently in the last bit, so the mean distance agrees to float32 precision.
+    assert one["mean_final_distance"] == pytest.approx(three["mean_final_distance"], rel=1e-6)
+    other = evaluation.evaluate_policy(policy, 100, seed=4, chunk=100)
+    assert other["mean_final_distance"] != one["mean_final_distance"]  # fresh episodes per seed
+
+
+def test_several_runs_give_one_table(run_dir, tmp_path):
+    copy = tmp_path / "copy"
+    shutil.copytree(run_dir, copy)
+    code, out, err = evaluate("--run", run_dir, "--run", copy, "--episodes", 20)
+    assert code == 0, err
+    rows = [line for line in out.splitlines() if line.startswith("| ")]
+    assert len(rows) == 3 and rows[1].startswith("| point-run") and rows[2].startswith("| copy")
+
+
+def test_plot_writes_a_png(run_dir, tmp_path):
+    out = tmp_path / "curves.png"
+    code, _, err = evaluate("--plot", out, "--run", run_dir, "--run", run_dir, "--x", "env_steps")
+    assert code == 0, err
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    code, _, err = evaluate("--plot", tmp_path / "w.png", "--run", run_dir, "--x", "wall_time")
+    assert code == 0 and (tmp_path / "w.png").stat().st_size > 1000
+
+
+# ------------------------------------------------------------ failures
+
+
+def _fails(args, message):
+    code, out, err = evaluate(*args)
+    assert code != 0
+    assert err.count("\n") == 1 and err.startswith("error: ") and message in err, err
+
+
+def test_missing_run_dir_fails_cleanly(tmp_path):
+    _fails(["--run", tmp_path / "nope", "--episodes", 10], "no such run directory")
+    _fails(["--run", tmp_path, "--episodes", 10], "no config.json")
+    _fails(["--plot", tmp_path / "p.png", "--run", tmp_path / "nope"], "no such run directory")
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--episodes", 0], "--episodes must be a positive int"),
+        (["--episodes", -5], "--episodes must be a positive int"),
+        (["--chunk", 0], "--chunk must be a positive int"),
+        (["--episodes", "abc"], "--episodes"),
+    ],
+)
+def test_bad_counts_fail_cleanly(run_dir, args, message):
+    _fails(["--run", run_dir, *args], message)
+
+
+def test_missing_and_corrupt_checkpoints_fail_cleanly(run_dir, tmp_path):
+    empty = tmp_path / "empty"
+    shutil.copytree(run_dir, empty)
+    shutil.rmtree(empty / "checkpoints")
+    _fails(["--run", empty, "--episodes", 10], "holds no checkpoint")
+    assert not (empty / "checkpoints").exists()  # not created by the read-only open
+
+    corrupt = tmp_path / "corrupt"
+    shutil.copytree(run_dir, corrupt)
+    for path in (corrupt / "checkpoints").rglob("*"):
+        if path.is_file() and "state" in path.parts:
+            path.write_bytes(b"garbage")
+    _fails(["--run", corrupt, "--episodes", 10], "cannot restore the checkpoint")
+
+
+def test_checkpoint_of_another_observation_size_fails_cleanly(run_dir, tmp_path):
+    stale = tmp_path / "stale"
+    shutil.copytree(run_dir, stale)
+    config = json.loads((stale / "config.json").read_text())
+    config["env_sizes"]["observation_size"] = 3
+    (stale / "config.json").write_text(json.dumps(config))
+    _fails(["--run", stale, "--episodes", 10], "was trained on an env of sizes")
+
+    # config.json describes a 3-D env consistently, but the checkpoint holds 2-D networks.
+    other = tmp_path / "other"
+    shutil.copytree(run_dir, other)
+    config = json.loads((other / "config.json").read_text())
+    config["spec"]["env_config"]["dim"] = 3
+    for name in ("observation_size", "goal_size", "action_size"):
+        config["env_sizes"][name] = 3
+    (other / "config.json").write_text(json.dumps(config))
+    _fails(["--run", other, "--episodes", 10], "cannot restore the checkpoint")
