@@ -215,8 +215,9 @@ def test_batch_members_are_independent(s1):
 
 
 def test_scripted_expert_succeeds_in_s1(s1):
+    """The expert places the block within 60 steps (it then holds it there)."""
     state = s1.reset(s1.keys(21))
-    for _ in range(T):
+    for _ in range(60):
         state = s1.step(state, expert_action(state.obs["observation"], state.obs["desired_goal"]))
     np.testing.assert_array_equal(state.metrics["is_success"], 1.0)
 
