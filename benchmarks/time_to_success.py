@@ -1,0 +1,75 @@
+"""Time to a test-success level, from a run's metrics.csv.
+
+    python benchmarks/time_to_success.py runs/s1-sparse-... [--levels 0.5 0.9 0.95]
+
+For each level: the first epoch whose deterministic test success reaches it,
+its env steps and the wall-clock seconds since the run started (compile
+included). Also the median training env-steps/s over the epochs after the
+first (the first includes compile).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from ddpg_jax.run_logging import read_metrics_csv  # noqa: E402
+
+
+def summarize(rows: list[dict[str, str]], levels: list[float]) -> dict:
+    if not rows:
+        raise ValueError("metrics.csv has no rows")
+    success = [float(r["test/is_success"]) for r in rows]
+    reached = {}
+    for level in levels:
+        hit = next((i for i, s in enumerate(success) if s >= level), None)
+        reached[level] = (
+            None
+            if hit is None
+            else {
+                "epoch": int(rows[hit]["epoch"]),
+                "env_steps": int(rows[hit]["env_steps"]),
+                "wall_time": float(rows[hit]["wall_time"]),
+            }
+        )
+    rates = [float(r["env_steps_per_s"]) for r in rows[1:]] or [float(rows[0]["env_steps_per_s"])]
+    return {
+        "epochs": len(rows),
+        "final_test_success": success[-1],
+        "best_test_success": max(success),
+        "train_env_steps_per_s": statistics.median(rates),
+        "reached": reached,
+    }
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("run_dir")
+    p.add_argument("--levels", type=float, nargs="+", default=[0.5, 0.9, 0.95])
+    args = p.parse_args(argv)
+    path = os.path.join(args.run_dir, "metrics.csv")
+    if not os.path.isfile(path):
+        p.error(f"no metrics.csv in {args.run_dir}")
+    s = summarize(read_metrics_csv(path), args.levels)
+    print(
+        f"{s['epochs']} epochs, final test success {100 * s['final_test_success']:.1f}%, "
+        f"best {100 * s['best_test_success']:.1f}%, "
+        f"training {s['train_env_steps_per_s']:,.0f} env-steps/s"
+    )
+    print("| test success | epoch | env steps | wall-clock s (incl. compile) |")
+    print("|---|---|---|---|")
+    for level, hit in s["reached"].items():
+        if hit is None:
+            print(f"| >= {100 * level:.0f}% | not reached | - | - |")
+        else:
+            print(
+                f"| >= {100 * level:.0f}% | {hit['epoch']} | {hit['env_steps']:,} | "
+                f"{hit['wall_time']:.0f} |"
+            )
+
+
+if __name__ == "__main__":
+    main()
