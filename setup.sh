@@ -2,7 +2,7 @@
 # Create .venv (Python >= 3.12) and install the project with the pinned CPU set.
 #   ./setup.sh          the project (train.py, eval.py)
 #   ./setup.sh test     + pytest, ruff and the reference env (gymnasium-robotics)
-# On a GPU machine, install jax's CUDA build afterwards: .venv/bin/pip install -U "jax[cuda12]"
+# With an NVIDIA GPU (nvidia-smi answers) it adds JAX's CUDA 12 build of the pinned jax.
 set -euo pipefail
 cd "$(dirname "$0")"
 
@@ -36,4 +36,9 @@ case "$extra" in
   *) echo "usage: ./setup.sh [test|reference]" >&2; exit 2 ;;
 esac
 .venv/bin/python -m pip install -q -c constraints.txt -e ".${extra:+[$extra]}"
-echo "installed: $(.venv/bin/python -c 'import jax, mujoco, flax; print("jax", jax.__version__, "mujoco", mujoco.__version__, "flax", flax.__version__)')"
+if command -v nvidia-smi >/dev/null 2>&1 && nvidia-smi -L >/dev/null 2>&1; then
+  jax_version=$(.venv/bin/python -c 'import jax; print(jax.__version__)')
+  echo "NVIDIA GPU found: installing jax[cuda12]==$jax_version"
+  .venv/bin/python -m pip install -q -c constraints.txt "jax[cuda12]==$jax_version"
+fi
+echo "installed: $(.venv/bin/python -c 'import jax, mujoco, flax; print("jax", jax.__version__, "on", jax.default_backend(), "| mujoco", mujoco.__version__, "| flax", flax.__version__)')"
