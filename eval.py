@@ -3,6 +3,8 @@
     python eval.py --run runs/s2-sparse-20261214-120000 --episodes 100000
     python eval.py --run RUN_A --run RUN_B --compare-paper
     python eval.py --plot curves.png --run RUN_A --run RUN_B --x env_steps
+    python eval.py --run RUN_DIR --video out.mp4 --video-episodes 4
+    python eval.py --run S1_RUN_DIR --backend gymnasium --episodes 300
 
 Evaluation loads each run's last checkpoint (read-only), rebuilds the env from
 its config.json and runs the deterministic policy on --episodes fresh
@@ -11,6 +13,16 @@ bounds device memory and does not change the numbers). It prints one Table I
 row per run (success, failed to reach, collision with 95% Wilson intervals,
 mean final distance, episodes/s) and writes eval.json and eval.md into each
 run directory. The logic is in ddpg_jax.evaluation and ddpg_jax.plots.
+
+--video renders --video-episodes episodes of the deterministic policy (one
+jitted MJX unroll, then MuJoCo's renderer on the host, camera "workspace")
+to an .mp4 (imageio-ffmpeg) or .gif, with a frame counter and each episode's
+outcome; it needs a headless OpenGL (EGL or OSMesa, found by itself unless
+MUJOCO_GL is set). --backend gymnasium runs an S1 run's policy on
+Gymnasium-Robotics FetchPickAndPlace-v4 (CPU MuJoCo) and prints its success
+beside the MJX env's on as many episodes (from eval.json when it holds the
+same checkpoint, episodes and seed; --no-mjx skips it); it writes
+eval_gymnasium.json (ddpg_jax.video, ddpg_jax.reference_eval).
 """
 
 from __future__ import annotations
@@ -22,7 +34,7 @@ import sys
 
 # ddpg_jax imports brax, which imports mujoco.mjx: silence its "Failed to import warp" prints.
 with contextlib.redirect_stdout(io.StringIO()):
-    from ddpg_jax import evaluation, plots
+    from ddpg_jax import evaluation, plots, reference_eval, video
     from ddpg_jax import run as run_lib
 
 
@@ -47,6 +59,14 @@ def parse_int(text: str) -> int:
     return int(value)
 
 
+def parse_size(text: str) -> tuple[int, int]:
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not WIDTHxHEIGHT: {text!r}") from None
+    return width, height
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = Parser(
         prog="eval.py",
@@ -56,8 +76,20 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--run", action="append", required=True, metavar="RUN_DIR",
                         help="a run directory (repeat for several runs: one table)")  # fmt: skip
-    parser.add_argument("--episodes", type=parse_int, default=evaluation.DEFAULT_EPISODES,
-                        help="fresh episodes per run (default: %(default)s, as Table I)")  # fmt: skip
+    parser.add_argument("--episodes", type=parse_int, default=None,
+                        help=f"fresh episodes per run (default: {evaluation.DEFAULT_EPISODES}, as "
+                        f"Table I; {reference_eval.DEFAULT_EPISODES} with --backend gymnasium)")  # fmt: skip
+    parser.add_argument("--backend", choices=("mjx", "gymnasium"), default="mjx",
+                        help="mjx: the run's MJX env (default); gymnasium: an S1 policy on "
+                        "Gymnasium-Robotics FetchPickAndPlace-v4, beside the MJX numbers")  # fmt: skip
+    parser.add_argument("--no-mjx", action="store_true",
+                        help="--backend gymnasium: report the reference only")  # fmt: skip
+    parser.add_argument("--video", metavar="OUT",
+                        help="render episodes of the policy to this .mp4 or .gif instead of evaluating")  # fmt: skip
+    parser.add_argument("--video-episodes", type=parse_int, default=4,
+                        help="--video: episodes to render (default: %(default)s)")  # fmt: skip
+    parser.add_argument("--video-size", type=parse_size, default=(640, 480), metavar="WxH",
+                        help="--video: frame size in pixels (default: 640x480)")  # fmt: skip
     parser.add_argument("--seed", type=parse_int, default=0,
                         help="seed of the evaluation episodes (default: %(default)s)")  # fmt: skip
     parser.add_argument("--chunk", type=parse_int, default=evaluation.DEFAULT_CHUNK,
@@ -84,6 +116,52 @@ def _progress():
     return bar
 
 
+def _one_run(args, what: str) -> str:
+    if len(args.run) != 1:
+        raise run_lib.RunError(f"{what} takes one --run, got {len(args.run)}")
+    return args.run[0]
+
+
+def _video(args) -> int:
+    run_dir = _one_run(args, "--video")
+    if args.backend != "mjx":
+        raise run_lib.RunError("--video renders the MJX env: drop --backend gymnasium")
+    if args.video_episodes < 1:
+        raise run_lib.RunError(
+            f"--video-episodes must be a positive int, got {args.video_episodes}"
+        )
+    video.video_path(args.video)  # a bad name fails before anything loads
+    video.select_gl_backend()
+    policy = run_lib.load_policy(run_dir)
+    width, height = args.video_size
+    result = video.render_video(
+        policy, args.video, episodes=args.video_episodes, seed=args.seed, height=height, width=width
+    )
+    if result["notice"]:
+        print(f"note: {result['notice']}", file=sys.stderr)
+    outcomes = ", ".join(result["outcomes"])
+    print(
+        f"wrote {result['path']}: {result['episodes']} episodes x {result['frames_per_episode']} "
+        f"frames at {result['fps']:g} fps ({width}x{height}, MUJOCO_GL={result['gl_backend']}); "
+        f"outcomes: {outcomes}"
+    )
+    return 0
+
+
+def _gymnasium(args) -> int:
+    run_dir = _one_run(args, "--backend gymnasium")
+    episodes = reference_eval.DEFAULT_EPISODES if args.episodes is None else args.episodes
+    evaluation.check_counts(episodes, args.chunk)
+    record = reference_eval.evaluate_run_reference(
+        run_dir, episodes, seed=args.seed, chunk=args.chunk, mjx=not args.no_mjx,
+        progress=_progress(),
+    )  # fmt: skip
+    print(f"{run_dir}: epoch {record['checkpoint_epoch']}, wrote eval_gymnasium.json")
+    print()
+    print(reference_eval.markdown_table(record))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
@@ -91,13 +169,18 @@ def main(argv: list[str] | None = None) -> int:
             out = plots.plot_runs(args.run, args.plot, x=args.x, layout=args.layout)
             print(f"wrote {out}")
             return 0
-        evaluation.check_counts(args.episodes, args.chunk)
         if not 0 <= args.seed < 2**32:
             raise run_lib.RunError(f"--seed must be an int in [0, 2^32), got {args.seed}")
+        if args.video:
+            return _video(args)
+        if args.backend == "gymnasium":
+            return _gymnasium(args)
+        episodes = evaluation.DEFAULT_EPISODES if args.episodes is None else args.episodes
+        evaluation.check_counts(episodes, args.chunk)
         records = []
         for run_dir in args.run:
             record = evaluation.evaluate_run(
-                run_dir, args.episodes, seed=args.seed, chunk=args.chunk, progress=_progress()
+                run_dir, episodes, seed=args.seed, chunk=args.chunk, progress=_progress()
             )
             print(
                 f"{run_dir}: epoch {record['checkpoint_epoch']}, {record['episodes']} episodes "
