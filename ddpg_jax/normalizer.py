@@ -37,20 +37,26 @@ def update_normalizer(
     clip_obs: float,
     eps: float,
     weights: jax.Array | None = None,
+    axis_name: str | None = None,
 ) -> NormalizerState:
     """Adds a batch: observation (B, obs), goal (B, goal), weights (B,) or None.
 
     Rows of weight 0 are ignored (their values must be finite: 0 · NaN is NaN);
-    a batch of total weight 0 leaves the state unchanged.
+    a batch of total weight 0 leaves the state unchanged. ``axis_name``: a
+    mapped axis (shard_map) over which each device holds part of the batch;
+    the statistics then combine all parts, as one batch would.
     """
     batch = {
         "observation": jnp.clip(observation, -clip_obs, clip_obs),
         "goal": jnp.clip(goal, -clip_obs, clip_obs),
     }
-    new_state = running_statistics.update(state, batch, weights=weights, std_min_value=eps)
+    new_state = running_statistics.update(
+        state, batch, weights=weights, std_min_value=eps, pmap_axis_name=axis_name
+    )
     if weights is None:
         return new_state
-    has_data = jnp.sum(weights) > 0
+    total = jnp.sum(weights)
+    has_data = (total if axis_name is None else jax.lax.psum(total, axis_name)) > 0
     return jax.tree.map(lambda new, old: jnp.where(has_data, new, old), new_state, state)
 
 

@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
-from ddpg_jax import exploration
+from ddpg_jax import exploration, parallel
 from ddpg_jax.networks import DDPGNetworks
 from ddpg_jax.replay import Episodes, finite_episodes
 
@@ -41,6 +41,8 @@ def make_rollout(env, networks: DDPGNetworks, explore: Callable | None) -> Calla
         key_reset, key_steps = jax.random.split(key)
         state = jax.vmap(env.reset)(jax.random.split(key_reset, num_envs))
         noise = exploration.init_noise_state(num_envs, env.action_size)
+        # Under shard_map (per-device keys) the carry must be per-device from the start.
+        state, noise = parallel.vary_like((state, noise), key)
 
         def step(carry, step_key):
             state, noise = carry

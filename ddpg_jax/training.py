@@ -14,6 +14,11 @@ An epoch is a lax.scan over n_cycles cycles; a cycle (baselines order):
 
 Nothing here hides a non-finite loss: epoch metrics carry the mean losses and
 a count of updates whose losses were not finite, for the caller to stop on.
+
+Data parallel: given a mesh (parallel.make_mesh), the same epoch runs under
+jax.shard_map once per device on its shard of envs and of the buffer, with
+replicated parameters; parallel.DeviceAxis holds its cross-device reductions
+(gradients, normaliser statistics, metrics). See ddpg_jax/parallel.py.
 """
 
 from __future__ import annotations
@@ -26,8 +31,9 @@ import jax
 import jax.numpy as jnp
 import optax
 from flax import struct
+from jax.sharding import PartitionSpec
 
-from ddpg_jax import her
+from ddpg_jax import her, parallel
 from ddpg_jax import normalizer as norm_lib
 from ddpg_jax import replay as replay_lib
 from ddpg_jax.config import DDPGConfig
@@ -83,8 +89,14 @@ def _raw_key(key: jax.Array) -> jax.Array:
     return jnp.asarray(key, jnp.uint32)
 
 
-def init_train_state(key: jax.Array, env, config: DDPGConfig) -> TrainState:
-    """Fresh networks (targets equal to them), empty buffer, zero counters."""
+def init_train_state(
+    key: jax.Array, env, config: DDPGConfig, *, num_devices: int = 1
+) -> TrainState:
+    """Fresh networks (targets equal to them), empty buffer, zero counters.
+
+    ``num_devices``: the buffer's capacity is rounded down to a multiple of it,
+    for a state split over that many devices (see :func:`init_sharded_train_state`).
+    """
     key = _raw_key(key)
     key, key_init = jax.random.split(key)
     networks = networks_for(env, config)
@@ -98,7 +110,9 @@ def init_train_state(key: jax.Array, env, config: DDPGConfig) -> TrainState:
         actor_opt_state=make_optimizer(config.actor_lr, config.max_grad_norm).init(actor_params),
         critic_opt_state=make_optimizer(config.critic_lr, config.max_grad_norm).init(critic_params),
         normalizer=norm_lib.init_normalizer(env.observation_size, env.goal_size),
-        replay=replay_lib.init_replay(spec, config.capacity_episodes(env.episode_length)),
+        replay=replay_lib.init_replay(
+            spec, parallel.shard_capacity(config.capacity_episodes(env.episode_length), num_devices)
+        ),
         key=key,
         # One array per counter: a donated state must not hold one buffer twice.
         episodes=jnp.zeros((), jnp.int32),
@@ -108,68 +122,50 @@ def init_train_state(key: jax.Array, env, config: DDPGConfig) -> TrainState:
     )
 
 
+def init_sharded_train_state(key: jax.Array, env, config: DDPGConfig, mesh) -> TrainState:
+    """:func:`init_train_state` created directly in the layout of ``mesh`` (parallel.state_specs)."""
+    init = functools.partial(
+        init_train_state, env=env, config=config, num_devices=parallel.mesh_size(mesh)
+    )
+    shardings = parallel.state_shardings(mesh, jax.eval_shape(init, key))
+    return jax.jit(init, out_shardings=shardings)(key)
+
+
 def _mean_metrics(prefix: str, metrics: dict) -> dict:
     return {f"{prefix}/{name}": jnp.mean(value) for name, value in metrics.items()}
 
 
-def make_train_epoch(env, config: DDPGConfig, *, donate: bool = True) -> Callable:
-    """Returns the jitted ``train_epoch(train_state) -> (train_state, metrics)``.
+def _make_learn(env, config: DDPGConfig, devices: parallel.DeviceAxis) -> Callable:
+    """``learn(ts, batch, normalizer) -> (ts, metrics)``: one critic + actor Adam step.
 
-    With ``donate`` the input state's buffers are reused for the output: do not
-    touch the state passed in after the call. Metrics (float32 scalars):
-    rollout/<env metric> and rollout/return (means over the epoch's training
-    episodes, at the final step), loss/critic, loss/actor, q/data (mean Q(s, a)),
-    q/policy (mean Q(s, μ(s))), q/target (mean y), health/nonfinite_updates,
-    health/dropped_episodes, buffer/episodes, counters/env_steps,
-    counters/updates.
+    ``batch`` is this device's part of the update's transitions (all of them
+    without a mesh); gradients are averaged over devices before the steps.
     """
     num_steps = env.episode_length
-    gamma = config.discount(num_steps)
-    config.capacity_episodes(num_steps)  # raises if one cycle does not fit the buffer
-    networks = networks_for(env, config)
     critic_loss_fn, actor_loss_fn = make_losses(
-        networks,
-        gamma=gamma,
+        networks_for(env, config),
+        gamma=config.discount(num_steps),
         clip_target=config.clip_target,
         action_l2=config.action_l2,
         target_bounds=config.target_bounds(num_steps),
     )
     actor_opt = make_optimizer(config.actor_lr, config.max_grad_norm)
     critic_opt = make_optimizer(config.critic_lr, config.max_grad_norm)
-    rollout = make_rollout(env, networks, make_explore(config))
-    new_episodes = config.episodes_per_cycle
 
-    def sample(key, episodes, batch_size):
-        return her.sample_transitions(
-            key,
-            episodes,
-            batch_size,
-            strategy=config.replay_strategy,
-            future_p=config.future_p,
-            compute_reward=env.compute_reward,
-        )
-
-    def collect(ts: TrainState, key):
-        """rollouts_per_cycle rollouts -> Episodes (R·N, ...), rollout metrics."""
-
-        def one(_, rollout_key):
-            result = rollout(ts.actor_params, ts.normalizer, rollout_key, config.num_envs)
-            return None, result
-
-        _, results = jax.lax.scan(one, None, jax.random.split(key, config.rollouts_per_cycle))
-        results = jax.tree.map(lambda x: x.reshape((new_episodes,) + x.shape[2:]), results)
-        metrics = _mean_metrics("rollout", results.final_metrics)
-        metrics["rollout/return"] = jnp.mean(results.episode_return)
-        metrics["health/dropped_episodes"] = new_episodes - jnp.sum(results.episodes.valid)
-        return results.episodes, metrics
-
-    def update_step(ts: TrainState, key, replay, normalizer):
-        batch = sample(key, replay.episodes, config.batch_size)
+    def learn(ts: TrainState, batch: dict, normalizer):
         (c_loss, c_aux), c_grads = jax.value_and_grad(critic_loss_fn, has_aux=True)(
-            ts.critic_params, ts.target_actor_params, ts.target_critic_params, normalizer, batch
+            devices.local(ts.critic_params),
+            ts.target_actor_params,
+            ts.target_critic_params,
+            normalizer,
+            batch,
         )
         (a_loss, a_aux), a_grads = jax.value_and_grad(actor_loss_fn, has_aux=True)(
-            ts.actor_params, ts.critic_params, normalizer, batch
+            devices.local(ts.actor_params), ts.critic_params, normalizer, batch
+        )
+        # The one cross-device step of an update: mean gradients (and losses) over devices.
+        (c_grads, a_grads, c_loss, a_loss, c_aux, a_aux) = devices.mean(
+            (c_grads, a_grads, c_loss, a_loss, c_aux, a_aux)
         )
         c_updates, critic_opt_state = critic_opt.update(
             c_grads, ts.critic_opt_state, ts.critic_params
@@ -195,11 +191,98 @@ def make_train_epoch(env, config: DDPGConfig, *, donate: bool = True) -> Callabl
         }
         return ts, metrics
 
+    return learn
+
+
+def make_update(env, config: DDPGConfig, *, mesh=None) -> Callable:
+    """Jitted ``update(train_state, batch) -> (train_state, metrics)``: one learner step.
+
+    The step of make_train_epoch on a given batch (her.sample_transitions'
+    dict of (batch_size, ...) arrays), with ``train_state.normalizer``; the
+    state's ``replay`` must be None. With ``mesh`` the batch is split over the
+    devices along its first axis (P("data")) and the state replicated: the
+    result equals the one-device update on the whole batch (float tolerance).
+    """
+    devices = parallel.DeviceAxis.of(mesh)
+    parallel.check_config(config, devices.size)
+    learn = _make_learn(env, config, devices)
+
+    def update(ts: TrainState, batch: dict):
+        return learn(ts, batch, ts.normalizer)
+
+    if mesh is None:
+        return jax.jit(update)
+    replicated, split = PartitionSpec(), PartitionSpec(parallel.AXIS)
+    sharded = jax.shard_map(
+        update, mesh=mesh, in_specs=(replicated, split), out_specs=(replicated, replicated)
+    )
+    return jax.jit(sharded)
+
+
+def make_train_epoch(env, config: DDPGConfig, *, donate: bool = True, mesh=None) -> Callable:
+    """Returns the jitted ``train_epoch(train_state) -> (train_state, metrics)``.
+
+    With ``donate`` the input state's buffers are reused for the output: do not
+    touch the state passed in after the call. With ``mesh`` (a 1-D
+    parallel.make_mesh of D devices) the epoch is data parallel: the state
+    must be in parallel.state_specs' layout (init_sharded_train_state) and
+    num_envs and batch_size must divide by D (ValueError naming the field);
+    ``replay.size`` and ``replay.insert_pos`` then count per shard, while
+    buffer/episodes counts all shards.
+
+    Metrics (float32 scalars, replicated on a mesh): rollout/<env metric> and rollout/return (means over the epoch's training
+    episodes, at the final step), loss/critic, loss/actor, q/data (mean Q(s, a)),
+    q/policy (mean Q(s, μ(s))), q/target (mean y), health/nonfinite_updates,
+    health/dropped_episodes, buffer/episodes, counters/env_steps,
+    counters/updates.
+    """
+    num_steps = env.episode_length
+    config.capacity_episodes(num_steps)  # raises if one cycle does not fit the buffer
+    devices = parallel.DeviceAxis.of(mesh)
+    parallel.check_config(config, devices.size)
+    local_envs = config.num_envs // devices.size
+    local_batch = config.batch_size // devices.size
+    learn = _make_learn(env, config, devices)
+    rollout = make_rollout(env, networks_for(env, config), make_explore(config))
+    new_episodes = config.episodes_per_cycle  # over all devices
+    local_episodes = new_episodes // devices.size
+
+    def sample(key, episodes, batch_size):
+        return her.sample_transitions(
+            key,
+            episodes,
+            batch_size,
+            strategy=config.replay_strategy,
+            future_p=config.future_p,
+            compute_reward=env.compute_reward,
+        )
+
+    def collect(ts: TrainState, key):
+        """rollouts_per_cycle rollouts of this device's envs -> Episodes (R·N/D, ...), metrics."""
+
+        def one(_, rollout_key):
+            result = rollout(ts.actor_params, ts.normalizer, rollout_key, local_envs)
+            return None, result
+
+        _, results = jax.lax.scan(one, None, jax.random.split(key, config.rollouts_per_cycle))
+        results = jax.tree.map(lambda x: x.reshape((local_episodes,) + x.shape[2:]), results)
+        metrics = _mean_metrics("rollout", results.final_metrics)
+        metrics["rollout/return"] = jnp.mean(results.episode_return)
+        metrics = devices.mean(metrics)  # equal shards: the mean of means is the mean
+        dropped = local_episodes - jnp.sum(results.episodes.valid)
+        metrics["health/dropped_episodes"] = devices.sum(dropped)
+        return results.episodes, metrics
+
+    def update_step(ts: TrainState, key, replay, normalizer):
+        return learn(ts, sample(key, replay.episodes, local_batch), normalizer)
+
     def cycle(ts: TrainState, _):
         key, key_collect, key_norm, key_updates = jax.random.split(ts.key, 4)
+        # `key` (carried) stays the same on every device; the others differ per device.
+        key_collect, key_norm, key_updates = map(devices.fold, (key_collect, key_norm, key_updates))
         episodes, rollout_metrics = collect(ts, key_collect)
         replay = replay_lib.insert(ts.replay, episodes)
-        norm_batch = sample(key_norm, episodes, new_episodes * num_steps)
+        norm_batch = sample(key_norm, episodes, local_episodes * num_steps)
         normalizer = norm_lib.update_normalizer(
             ts.normalizer,
             norm_batch["observation"],
@@ -207,6 +290,7 @@ def make_train_epoch(env, config: DDPGConfig, *, donate: bool = True) -> Callabl
             clip_obs=config.clip_obs,
             eps=config.norm_eps,
             weights=norm_batch["valid"],
+            axis_name=devices.name,  # statistics of all devices' samples
         )
         # The buffer is constant during the updates: closed over, not carried.
         ts = ts.replace(
@@ -229,12 +313,27 @@ def make_train_epoch(env, config: DDPGConfig, *, donate: bool = True) -> Callabl
         metrics = {k: jnp.mean(v) for k, v in per_cycle.items()}
         for name in ("health/nonfinite_updates", "health/dropped_episodes"):
             metrics[name] = jnp.sum(per_cycle[name])
-        metrics["buffer/episodes"] = ts.replay.size.astype(jnp.float32)
+        metrics["buffer/episodes"] = ts.replay.size.astype(jnp.float32) * devices.size
         metrics["counters/env_steps"] = ts.episodes.astype(jnp.float32) * num_steps
         metrics["counters/updates"] = ts.updates.astype(jnp.float32)
         return ts.replace(epochs=ts.epochs + 1), metrics
 
-    return jax.jit(train_epoch, donate_argnums=(0,) if donate else ())
+    donate_argnums = (0,) if donate else ()
+    if mesh is None:
+        return jax.jit(train_epoch, donate_argnums=donate_argnums)
+    return _jit_sharded(train_epoch, env, config, mesh, donate_argnums)
+
+
+def _jit_sharded(train_epoch: Callable, env, config: DDPGConfig, mesh, donate_argnums):
+    """jit(shard_map(train_epoch)): the state in parallel.state_specs' layout, metrics replicated."""
+    init = functools.partial(
+        init_train_state, env=env, config=config, num_devices=parallel.mesh_size(mesh)
+    )
+    specs = parallel.state_specs(jax.eval_shape(init, jax.ShapeDtypeStruct((2,), jnp.uint32)))
+    sharded = jax.shard_map(
+        train_epoch, mesh=mesh, in_specs=(specs,), out_specs=(specs, PartitionSpec())
+    )
+    return jax.jit(sharded, donate_argnums=donate_argnums)
 
 
 def _maybe_polyak(ts: TrainState, do, polyak: float) -> TrainState:

@@ -1,0 +1,189 @@
+"""Data-parallel training (ddpg_jax.parallel) on PointReach.
+
+In this process JAX has one CPU device: a mesh of one device must give the
+single-device epoch. The two-device checks run in a subprocess started with
+XLA_FLAGS=--xla_force_host_platform_device_count=2 (the flag only acts before
+JAX initialises): this file run as a script prints their results as JSON.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+
+import jax
+import numpy as np
+import pytest
+
+from ddpg_jax import her, parallel
+from ddpg_jax.config import DDPGConfig
+from ddpg_jax.point_env import PointReach
+from ddpg_jax.training import (
+    init_sharded_train_state,
+    init_train_state,
+    make_train_epoch,
+    make_update,
+)
+
+CONFIG = DDPGConfig(
+    hidden_sizes=(32, 32),
+    batch_size=64,
+    n_batches=4,
+    n_cycles=2,
+    num_envs=8,
+    rollouts_per_cycle=2,
+    buffer_size=8 * 40,  # 40 episodes, 20 per device on two
+    target_update_every=2,
+    max_grad_norm=1.0,  # clips the averaged (global) gradient
+    n_test_rollouts=8,
+)
+EPISODE_LENGTH = 8
+
+
+def _env():
+    return PointReach(episode_length=EPISODE_LENGTH)
+
+
+def _max_difference(a, b) -> float:
+    diffs = [
+        float(np.max(np.abs(np.asarray(x, np.float64) - np.asarray(y, np.float64)), initial=0.0))
+        for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True)
+    ]
+    return max(diffs)
+
+
+def test_one_device_mesh_equals_the_single_device_epoch():
+    env = _env()
+    key = jax.random.PRNGKey(0)
+    plain, plain_epoch = init_train_state(key, env, CONFIG), make_train_epoch(env, CONFIG)
+    mesh = parallel.make_mesh(jax.devices()[:1])
+    sharded = init_sharded_train_state(key, env, CONFIG, mesh)
+    sharded_epoch = make_train_epoch(env, CONFIG, mesh=mesh)
+    for _ in range(2):
+        plain, plain_metrics = plain_epoch(plain)
+        sharded, sharded_metrics = sharded_epoch(sharded)
+        # Same RNG streams and data; XLA may fuse the last layer's gradient differently.
+        np.testing.assert_array_equal(plain.replay.episodes.action, sharded.replay.episodes.action)
+        assert _max_difference(plain, sharded) < 1e-5
+        for name, value in plain_metrics.items():
+            np.testing.assert_allclose(sharded_metrics[name], value, rtol=1e-5, atol=1e-6)
+    assert int(sharded.replay.size) == int(plain.replay.size) == 40
+
+
+def test_sizes_must_divide_by_the_device_count():
+    parallel.check_config(CONFIG, 8)
+    with pytest.raises(ValueError, match=r"DDPGConfig\.num_envs 8 is not divisible by the 3"):
+        parallel.check_config(CONFIG, 3)
+    with pytest.raises(ValueError, match=r"DDPGConfig\.batch_size 40 is not divisible"):
+        parallel.check_config(DDPGConfig(num_envs=16, batch_size=40), 16)
+    assert parallel.shard_capacity(41, 4) == 40
+
+
+# ---------------------------------------------------------------- two devices
+
+
+def two_device_checks() -> dict:
+    """Run in a process with two CPU devices; returns numbers for the test to check."""
+    assert len(jax.devices()) == 2, jax.devices()
+    env, key = _env(), jax.random.PRNGKey(1)
+    mesh = parallel.make_mesh()
+    out = {}
+
+    # One update from the same batch: the whole batch on one device vs half per device.
+    state, _ = make_train_epoch(env, CONFIG)(init_train_state(key, env, CONFIG))
+    learner = state.replace(replay=None)
+    single, sharded = make_update(env, CONFIG), make_update(env, CONFIG, mesh=mesh)
+    replicated = jax.device_put(learner, parallel.state_shardings(mesh, state).replace(replay=None))
+    ref, par, diffs, metric_diffs = learner, replicated, [], []
+    for i in range(3):
+        batch = her.sample_transitions(
+            jax.random.PRNGKey(10 + i),
+            state.replay.episodes,
+            CONFIG.batch_size,
+            strategy="future",
+            future_p=CONFIG.future_p,
+            compute_reward=env.compute_reward,
+        )
+        split = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec(parallel.AXIS))
+        ref, ref_metrics = single(ref, batch)
+        par, par_metrics = sharded(par, jax.device_put(batch, split))
+        diffs.append(_max_difference(ref, par))
+        metric_diffs.append(_max_difference(ref_metrics, par_metrics))
+        out.setdefault("loss/critic", float(ref_metrics["loss/critic"]))
+    out["update_state_diff"] = diffs
+    out["update_metric_diff"] = metric_diffs
+    out["update_moved"] = _max_difference(learner.critic_params, ref.critic_params)
+
+    # Two short epochs over both devices.
+    ts = init_sharded_train_state(key, env, CONFIG, mesh)
+    train_epoch = make_train_epoch(env, CONFIG, mesh=mesh)
+    metrics = []
+    for _ in range(2):
+        ts, m = train_epoch(ts)
+        metrics.append({k: float(v) for k, v in jax.device_get(m).items()})
+    out["epoch_metrics"] = metrics
+    replicated_state = ts.replace(replay=ts.replay.replace(episodes=None))
+    out["replica_mismatches"] = [
+        jax.tree_util.keystr(path)
+        for path, leaf in jax.tree_util.tree_leaves_with_path(replicated_state)
+        if not all(
+            np.array_equal(np.asarray(leaf.addressable_shards[0].data), np.asarray(s.data))
+            for s in leaf.addressable_shards[1:]
+        )
+    ]
+    shards = [np.asarray(s.data) for s in ts.replay.episodes.action.addressable_shards]
+    out["buffer_shard_shapes"] = [list(s.shape) for s in shards]
+    out["buffer_shards_differ"] = not np.array_equal(shards[0], shards[1])
+    out["per_shard_size"] = int(ts.replay.size)
+    out["episodes"] = int(ts.episodes)
+    out["updates"] = int(ts.updates)
+    try:
+        make_train_epoch(env, DDPGConfig(num_envs=3, batch_size=64, buffer_size=1000), mesh=mesh)
+        out["odd_envs_error"] = None
+    except ValueError as e:
+        out["odd_envs_error"] = str(e)
+    return out
+
+
+@pytest.fixture(scope="module")
+def two_devices():
+    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2")
+    env.update(JAX_PLATFORMS="cpu", MUJOCO_GL="disable")
+    start = time.perf_counter()
+    proc = subprocess.run(
+        [sys.executable, __file__], capture_output=True, text=True, env=env, timeout=120
+    )
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    result["seconds"] = time.perf_counter() - start
+    return result
+
+
+def test_two_device_update_equals_the_one_device_update(two_devices):
+    assert two_devices["update_moved"] > 1e-4  # the updates did change the parameters
+    assert max(two_devices["update_state_diff"]) < 1e-6, two_devices["update_state_diff"]
+    assert max(two_devices["update_metric_diff"]) < 1e-5, two_devices["update_metric_diff"]
+
+
+def test_two_device_epochs_run_with_replicated_parameters(two_devices):
+    for metrics in two_devices["epoch_metrics"]:
+        assert all(np.isfinite(v) for v in metrics.values()), metrics
+        assert metrics["health/nonfinite_updates"] == 0
+    last = two_devices["epoch_metrics"][-1]
+    inserted = 2 * CONFIG.n_cycles * CONFIG.episodes_per_cycle  # 64 into 40 slots
+    assert two_devices["episodes"] == inserted
+    assert last["counters/env_steps"] == inserted * EPISODE_LENGTH
+    assert two_devices["updates"] == 2 * CONFIG.n_cycles * CONFIG.n_batches
+    assert two_devices["buffer_shard_shapes"] == [[20, EPISODE_LENGTH, 2]] * 2
+    assert two_devices["per_shard_size"] == 20 and last["buffer/episodes"] == 40
+    assert two_devices["buffer_shards_differ"]  # each device its own envs and RNG stream
+    assert two_devices["replica_mismatches"] == []
+    assert "num_envs 3 is not divisible by the 2 devices" in two_devices["odd_envs_error"]
+    assert two_devices["seconds"] < 60
+
+
+if __name__ == "__main__":
+    print(json.dumps(two_device_checks()))
