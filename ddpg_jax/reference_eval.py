@@ -129,6 +129,15 @@ def evaluate_reference(
     }
 
 
+def _check_stored_run(run_dir: Path) -> None:
+    """check_reference_compatible on config.json alone (load_policy reports a bad run dir)."""
+    try:
+        spec = run_lib.RunSpec.from_dict(run_lib.read_run_config(run_dir)["spec"])
+    except (RunError, KeyError, TypeError, ValueError):
+        return
+    check_reference_compatible(spec)
+
+
 def _matching_mjx_record(run_dir, epoch: int, episodes: int, seed: int) -> dict | None:
     """The run's eval.json if it holds this checkpoint, episode count and seed."""
     import json
@@ -166,6 +175,7 @@ def evaluate_run_reference(
     import json
 
     evaluation.check_counts(episodes, chunk)
+    _check_stored_run(Path(run_dir))  # refuse S2 / 5-D runs before loading anything
     policy = run_lib.load_policy(run_dir)
     check_reference_compatible(policy.spec)
     reference_result = evaluate_reference(policy, episodes, seed=seed, progress=progress)

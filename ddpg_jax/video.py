@@ -17,6 +17,7 @@ finds one (EGL, then OSMesa) unless ``MUJOCO_GL`` names one.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import os
@@ -330,10 +331,14 @@ def write_video(path: str | Path, frames, fps: float) -> int:
         raise RunError(f"--video: no such directory {path.parent}")
     tmp = path.with_name(path.stem + ".tmp" + path.suffix)
     count = 0
+    stack = contextlib.ExitStack()
     try:
         if path.suffix.lower() == ".mp4":
             import imageio.v2 as imageio
 
+            # imageio-ffmpeg forks ffmpeg (JAX warns about os.fork(); the child execs at once).
+            stack.enter_context(warnings.catch_warnings())
+            warnings.simplefilter("ignore", RuntimeWarning)
             with imageio.get_writer(
                 tmp,
                 fps=fps,
@@ -364,6 +369,7 @@ def write_video(path: str | Path, frames, fps: float) -> int:
     except OSError as e:
         raise RunError(f"cannot write {path}: {e}") from None
     finally:
+        stack.close()
         if tmp.exists():
             tmp.unlink()
     return count
