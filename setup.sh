@@ -36,6 +36,15 @@ case "$extra" in
   *) echo "usage: ./setup.sh [test|reference]" >&2; exit 2 ;;
 esac
 .venv/bin/python -m pip install -q -c constraints.txt -e ".${extra:+[$extra]}"
+# Headless rendering (eval.py --video, its tests) needs EGL or OSMesa.
+if [ "$extra" = test ] && ! ldconfig -p 2>/dev/null | grep -q -E 'libEGL\.so\.1|libOSMesa'; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    echo "installing EGL for headless rendering (apt-get)"
+    apt-get update -qq && apt-get install -y -qq libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri >/dev/null
+  else
+    echo "warning: no EGL/OSMesa found; videos need: apt-get install libegl1 libgl1 libegl-mesa0" >&2
+  fi
+fi
 if command -v nvidia-smi >/dev/null 2>&1 && nvidia-smi -L >/dev/null 2>&1; then
   jax_version=$(.venv/bin/python -c 'import jax; print(jax.__version__)')
   echo "NVIDIA GPU found: installing jax[cuda12]==$jax_version"
