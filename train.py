@@ -2,6 +2,7 @@
 
     python train.py --scenario s2 --reward sparse --num-envs 4096 --epochs 100
     python train.py --resume runs/s2-sparse-20261214-120000 --epochs 200
+    python train.py --num-envs 16384 --devices 4    # 4096 envs on each of 4 GPUs
 
 Each epoch trains n_cycles cycles (rollouts of all envs, then n_batches
 updates), evaluates the deterministic policy, saves a checkpoint and logs a
@@ -202,6 +203,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--allow-slow-cpu",
         action="store_true",
         help="without a GPU/TPU, run the requested configuration anyway instead of a small one",
+    )
+    run.add_argument(
+        "--devices",
+        type=parse_int,
+        help="spread the envs, the HER buffer and each update's batch over the first N local "
+        "devices (data parallel, gradients averaged; --num-envs and --batch-size must divide "
+        "by N) [all local devices]",
     )
     run.add_argument(
         "--env",

@@ -46,8 +46,8 @@ from typing import Any, Protocol
 import jax
 import jax.numpy as jnp
 
+from ddpg_jax import parallel, resources
 from ddpg_jax import replay as replay_lib
-from ddpg_jax import resources
 from ddpg_jax.checkpoint import Checkpointer
 from ddpg_jax.config import DDPGConfig, preset
 from ddpg_jax.point_env import PointReach
@@ -289,6 +289,7 @@ class Setup:
     keep_checkpoints: int = 3
     jax_cache_dir: str | None = None
     debug_nan_epoch: int | None = None  # tests: poison the critic before this epoch
+    devices: int = 1  # local devices the envs and the buffer are spread over (data parallel)
 
 
 def holds_run(run_dir: Path) -> bool:
@@ -324,7 +325,8 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
 
     Besides EnvConfig, DDPGConfig and RUN_FIELDS fields, options may hold
     run_dir, resume (True or a run directory), allow_slow_cpu,
-    keep_checkpoints, jax_cache_dir and debug_nan_epoch.
+    keep_checkpoints, jax_cache_dir, debug_nan_epoch and devices (default:
+    all local devices).
     """
     options = dict(options)
     backend = backend or jax.default_backend()
@@ -336,6 +338,7 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
         jax_cache_dir=resolve_jax_cache_dir(options.pop("jax_cache_dir", None)),
         debug_nan_epoch=options.pop("debug_nan_epoch", None),
     )
+    devices = _check_devices(options.pop("devices", None))
     if not isinstance(control["keep_checkpoints"], int) or control["keep_checkpoints"] < 1:
         raise RunError(
             f"--keep-checkpoints must be a positive int, got {control['keep_checkpoints']!r}"
@@ -363,7 +366,10 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
                 f"{run_dir} holds a run with another configuration: {'; '.join(differences)}; "
                 "resume without these options or start a new --run-dir"
             )
-        return Setup(spec=requested, run_dir=run_dir, resume=True, args=args, **control)
+        _check_divisible(requested, devices)
+        return Setup(
+            spec=requested, run_dir=run_dir, resume=True, args=args, devices=devices, **control
+        )
 
     spec = build_spec(options)
     notice = None
@@ -379,7 +385,35 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
         )
     if run_dir.exists() and not run_dir.is_dir():
         raise RunError(f"--run-dir {run_dir} exists and is not a directory")
-    return Setup(spec=spec, run_dir=run_dir, resume=False, args=args, notice=notice, **control)
+    _check_divisible(spec, devices)
+    return Setup(
+        spec=spec,
+        run_dir=run_dir,
+        resume=False,
+        args=args,
+        notice=notice,
+        devices=devices,
+        **control,
+    )
+
+
+def _check_devices(value) -> int:
+    """--devices: 1 ..  the local device count; None: all local devices."""
+    available = jax.local_device_count()
+    if value is None:
+        return available
+    if not isinstance(value, int) or isinstance(value, bool) or not 1 <= value <= available:
+        raise RunError(
+            f"--devices must be an int in [1, {available}] (the local devices), got {value!r}"
+        )
+    return value
+
+
+def _check_divisible(spec: RunSpec, devices: int) -> None:
+    try:
+        parallel.check_config(spec.ddpg, devices)
+    except ValueError as e:
+        raise _invalid(e, DDPG_FIELDS) from None
 
 
 # ------------------------------------------------------------- training
@@ -545,14 +579,17 @@ def compile_hint(spec: RunSpec, backend: str) -> str:
     return "~30-60 s"
 
 
-def compile_functions(env, config: DDPGConfig, ts: TrainState):
+def compile_functions(env, config: DDPGConfig, ts: TrainState, mesh=None):
     """(train_epoch, evaluate), compiled ahead of time for ``ts``'s shapes.
+
+    With ``mesh`` the epoch is data parallel (ts in parallel.state_specs'
+    layout); the evaluation runs on the replicated policy.
 
     The two compile in parallel (XLA releases the GIL while it compiles; on CPU
     each MJX compile takes tens of seconds), in daemon threads so that Ctrl-C
     does not wait for them.
     """
-    train_lowered = _make_train_epoch(env, config).lower(ts)
+    train_lowered = _make_train_epoch(env, config, mesh=mesh).lower(ts)
     eval_lowered = make_evaluate(env, config).lower(ts.actor_params, ts.normalizer, eval_key(0, 0))
     return _in_daemon_threads(train_lowered.compile, eval_lowered.compile)
 
@@ -615,6 +652,19 @@ def _check_stored_sizes(stored_config: dict, env, run_dir: Path) -> None:
         )
 
 
+def _per_device(env, config: DDPGConfig, devices: int) -> tuple[DDPGConfig, TrainState]:
+    """What one device holds of a data-parallel run: its config's share and state shapes."""
+    capacity = parallel.shard_capacity(config.capacity_episodes(env.episode_length), devices)
+    local = dataclasses.replace(
+        config,
+        num_envs=config.num_envs // devices,
+        batch_size=config.batch_size // devices,
+        buffer_size=capacity // devices * env.episode_length,
+    )
+    init = functools.partial(init_train_state, env=env, config=local)
+    return local, jax.eval_shape(init, jax.random.PRNGKey(0))
+
+
 def _write_new_config(setup: Setup, env) -> None:
     setup.run_dir.mkdir(parents=True, exist_ok=True)
     config = {
@@ -624,6 +674,7 @@ def _write_new_config(setup: Setup, env) -> None:
         "cpu_notice": setup.notice,
         "versions": versions(),
         "device": device_info(),
+        "train_devices": setup.devices,
         "created": _now(),
         "resumes": [],
     }
@@ -632,20 +683,29 @@ def _write_new_config(setup: Setup, env) -> None:
 
 def _record_resume(setup: Setup, stored_config: dict, from_epoch: int) -> None:
     resume = {"from_epoch": from_epoch, "epochs": setup.spec.epochs, "time": _now()}
-    resume.update(versions=versions(), device=device_info())
+    resume.update(versions=versions(), device=device_info(), train_devices=setup.devices)
     stored_config.setdefault("resumes", []).append(resume)
     stored_config["spec"].update(epochs=setup.spec.epochs, save_buffer=setup.spec.save_buffer)
     _write_json(setup.run_dir / "config.json", stored_config)
 
 
-def _restore(checkpointer: Checkpointer, epoch: int, shapes: TrainState, env, config, events):
-    """(train_state, wall time of the run at that checkpoint)."""
+def _restore(
+    checkpointer: Checkpointer, epoch: int, shapes: TrainState, env, config, events, devices=1
+):
+    """(train_state, wall time of the run at that checkpoint).
+
+    ``shapes`` may carry shardings (parallel.with_shardings): the state then
+    lands in that layout.
+    """
     events.message(f"restoring epoch {epoch} from {checkpointer.directory} ...")
     fresh_replay = functools.partial(
         replay_lib.init_replay,
         replay_lib.EpisodeSpec.from_env(env),
-        config.capacity_episodes(env.episode_length),
+        parallel.shard_capacity(config.capacity_episodes(env.episode_length), devices),
     )
+    replay_sharding = jax.tree.map(lambda s: s.sharding, shapes.replay)
+    if all(s is not None for s in jax.tree.leaves(replay_sharding)):
+        fresh_replay = jax.jit(fresh_replay, out_shardings=replay_sharding)
     try:
         ts, meta = checkpointer.restore(shapes, epoch, fresh_replay=fresh_replay)
     except Exception as e:  # orbax reports mismatched trees and shapes in many ways
@@ -702,10 +762,25 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
     stored_config = read_run_config(run_dir) if setup.resume else None
     if stored_config is not None:
         _check_stored_sizes(stored_config, env, run_dir)
-    init = jax.jit(functools.partial(init_train_state, env=env, config=cfg))
+    devices = setup.devices
+    init = functools.partial(init_train_state, env=env, config=cfg, num_devices=devices)
     key = jax.random.PRNGKey(spec.seed)
     shapes = jax.eval_shape(init, key)
-    _check_memory(env, cfg, shapes, events)
+    if devices > 1:
+        # Data parallel: each device holds 1/devices of the envs, batch and buffer.
+        mesh = parallel.make_mesh(jax.local_devices()[:devices])
+        shardings = parallel.state_shardings(mesh, shapes)
+        device_shapes = _per_device(env, cfg, devices)
+        events.message(
+            f"data parallel over {devices} devices: {cfg.num_envs // devices} envs, "
+            f"{cfg.batch_size // devices} transitions per update and "
+            f"{shapes.replay.capacity // devices} buffer episodes each"
+        )
+    else:
+        mesh, shardings = None, jax.sharding.SingleDeviceSharding(jax.devices()[0])
+        device_shapes = (cfg, shapes)
+    init = jax.jit(init, out_shardings=shardings)
+    _check_memory(env, *device_shapes, events)
     if not setup.resume:
         _write_new_config(setup, env)
 
@@ -723,12 +798,23 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
         if latest is None:
             ts, wall_offset = init(key), 0.0
         else:
-            ts, wall_offset = _restore(checkpointer, latest, shapes, env, cfg, events)
-        # Committed to the device, as restored arrays are: fresh and resumed runs then
+            template = shapes if mesh is None else parallel.with_shardings(shapes, shardings)
+            ts, wall_offset = _restore(
+                checkpointer, latest, template, env, cfg, events, devices=devices
+            )
+        # Committed to the device(s), as restored arrays are: fresh and resumed runs then
         # lower to the same program, which the persistent compilation cache reuses.
-        ts = jax.device_put(ts, jax.sharding.SingleDeviceSharding(jax.devices()[0]))
+        ts = jax.device_put(ts, shardings)
         first_epoch = int(ts.epochs)
         if stored_config is not None:
+            last = (stored_config.get("resumes") or [stored_config])[-1]
+            stored_devices = last.get("train_devices", 1)
+            if first_epoch and stored_devices != devices:
+                events.message(
+                    f"note: {run_dir} was trained on {stored_devices} device(s), this resume "
+                    f"uses {devices}: other RNG streams and buffer shards, so it will not "
+                    "match an uninterrupted run"
+                )
             _record_resume(setup, stored_config, first_epoch)
 
         csv_log = MetricsCSV(run_dir / "metrics.csv")
@@ -745,10 +831,11 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
             f"cache{cache}) ..."
         )
         compile_start = time.perf_counter()
-        train_epoch, evaluate = compile_functions(env, cfg, ts)
+        train_epoch, evaluate = compile_functions(env, cfg, ts, mesh)
         compile_seconds = time.perf_counter() - compile_start
         events.message(f"compiled in {compile_seconds:.1f} s")
-        _check_compiled_memory({"train epoch": train_epoch, "evaluation": evaluate}, shapes, events)
+        compiled = {"train epoch": train_epoch, "evaluation": evaluate}
+        _check_compiled_memory(compiled, device_shapes[1], events)
 
         train_steps, _ = resources.env_steps_per_epoch(spec)
         result = RunResult(run_dir=run_dir, epoch=first_epoch)

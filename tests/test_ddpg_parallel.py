@@ -12,13 +12,16 @@ import json
 import os
 import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import jax
 import numpy as np
 import pytest
 
 from ddpg_jax import her, parallel
+from ddpg_jax import run as run_lib
 from ddpg_jax.config import DDPGConfig
 from ddpg_jax.point_env import PointReach
 from ddpg_jax.training import (
@@ -145,6 +148,39 @@ def two_device_checks() -> dict:
         out["odd_envs_error"] = None
     except ValueError as e:
         out["odd_envs_error"] = str(e)
+    out.update(_two_device_cli_run())
+    return out
+
+
+def _two_device_cli_run() -> dict:
+    """train() over both devices (the default): 2 epochs straight vs 1 + a resume."""
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        cache = str(Path(tmp) / "jax_cache")  # the resume reuses the first run's compiles
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+        options = dict(
+            env="point",
+            episode_length=EPISODE_LENGTH,
+            seed=3,
+            save_buffer=True,
+            jax_cache_dir=cache,
+            **{k: getattr(CONFIG, k) for k in ("hidden_sizes", "batch_size", "n_batches")},
+            **{k: getattr(CONFIG, k) for k in ("n_cycles", "num_envs", "rollouts_per_cycle")},
+            **{k: getattr(CONFIG, k) for k in ("buffer_size", "target_update_every")},
+            **{k: getattr(CONFIG, k) for k in ("max_grad_norm", "n_test_rollouts")},
+        )
+        setup = run_lib.plan_run({**options, "epochs": 2, "run_dir": f"{tmp}/straight"})
+        out["cli_devices"] = setup.devices
+        straight = run_lib.train(setup).records
+        run_lib.train(run_lib.plan_run({**options, "epochs": 1, "run_dir": f"{tmp}/split"}))
+        resumed = run_lib.train(
+            run_lib.plan_run({"resume": f"{tmp}/split", "epochs": 2, "jax_cache_dir": cache})
+        ).records
+        keys = ("loss/critic", "loss/actor", "q/policy", "test/return", "buffer/episodes")
+        out["cli_straight"] = [{k: r[k] for k in keys} for r in straight]
+        out["cli_resumed"] = [{k: r[k] for k in keys} for r in resumed]
+        config = json.loads(Path(f"{tmp}/split/config.json").read_text())
+        out["cli_train_devices"] = [config["train_devices"], config["resumes"][-1]["train_devices"]]
     return out
 
 
@@ -183,6 +219,12 @@ def test_two_device_epochs_run_with_replicated_parameters(two_devices):
     assert two_devices["replica_mismatches"] == []
     assert "num_envs 3 is not divisible by the 2 devices" in two_devices["odd_envs_error"]
     assert two_devices["seconds"] < 60
+
+
+def test_train_spreads_over_all_devices_and_resumes_exactly(two_devices):
+    assert two_devices["cli_devices"] == 2 and two_devices["cli_train_devices"] == [2, 2]
+    assert two_devices["cli_resumed"] == two_devices["cli_straight"][1:]  # the buffer shards too
+    assert two_devices["cli_straight"][-1]["buffer/episodes"] == 40
 
 
 if __name__ == "__main__":
