@@ -101,7 +101,7 @@ def _is_spec(x) -> bool:
 
 
 def state_specs(train_state):
-    """PartitionSpecs of a TrainState (or its shapes): buffer episodes split, all else replicated."""
+    """PartitionSpecs of a TrainState (or its shapes): buffer episodes split, rest replicated."""
     replicated = jax.tree.map(lambda _: PartitionSpec(), train_state)
     episodes = jax.tree.map(lambda _: PartitionSpec(AXIS), train_state.replay.episodes)
     return replicated.replace(replay=replicated.replay.replace(episodes=episodes))

@@ -123,7 +123,7 @@ def init_train_state(
 
 
 def init_sharded_train_state(key: jax.Array, env, config: DDPGConfig, mesh) -> TrainState:
-    """:func:`init_train_state` created directly in the layout of ``mesh`` (parallel.state_specs)."""
+    """:func:`init_train_state`, created in the layout of ``mesh`` (parallel.state_specs)."""
     init = functools.partial(
         init_train_state, env=env, config=config, num_devices=parallel.mesh_size(mesh)
     )
@@ -230,9 +230,10 @@ def make_train_epoch(env, config: DDPGConfig, *, donate: bool = True, mesh=None)
     ``replay.size`` and ``replay.insert_pos`` then count per shard, while
     buffer/episodes counts all shards.
 
-    Metrics (float32 scalars, replicated on a mesh): rollout/<env metric> and rollout/return (means over the epoch's training
-    episodes, at the final step), loss/critic, loss/actor, q/data (mean Q(s, a)),
-    q/policy (mean Q(s, μ(s))), q/target (mean y), health/nonfinite_updates,
+    Metrics (float32 scalars, replicated on a mesh): rollout/<env metric> and
+    rollout/return (means over the epoch's training episodes, at the final
+    step), loss/critic, loss/actor, q/data (mean Q(s, a)), q/policy (mean
+    Q(s, μ(s))), q/target (mean y), health/nonfinite_updates,
     health/dropped_episodes, buffer/episodes, counters/env_steps,
     counters/updates.
     """
@@ -325,7 +326,7 @@ def make_train_epoch(env, config: DDPGConfig, *, donate: bool = True, mesh=None)
 
 
 def _jit_sharded(train_epoch: Callable, env, config: DDPGConfig, mesh, donate_argnums):
-    """jit(shard_map(train_epoch)): the state in parallel.state_specs' layout, metrics replicated."""
+    """jit(shard_map(train_epoch)): state in parallel.state_specs' layout, metrics replicated."""
     init = functools.partial(
         init_train_state, env=env, config=config, num_devices=parallel.mesh_size(mesh)
     )
