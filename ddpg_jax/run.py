@@ -497,6 +497,9 @@ def configure_jax_cache(path: str | None) -> None:
         return
     Path(path).mkdir(parents=True, exist_ok=True)
     jax.config.update("jax_compilation_cache_dir", path)
+    # Cache every program, not only those that compiled slowly this time: whether
+    # a resume finds its program must not depend on how loaded the machine was.
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     if current:
         # The cache binds its directory once; a new one needs a reset (private API).
         with contextlib.suppress(Exception):
