@@ -7,20 +7,23 @@ set -euo pipefail
 cd "$(dirname "$0")"
 
 find_python() {
-  local c v p
-  for c in "${PYTHON:-}" python3.12 python3.13 python3; do
-    [ -n "$c" ] || continue
-    if "$c" -c 'import sys; sys.exit(sys.version_info < (3, 12))' >/dev/null 2>&1; then
-      command -v "$c"; return
+  # Python 3.12 first (the GPU machine's), then any newer one.
+  local c v p minor
+  for minor in 12 13; do
+    for c in "${PYTHON:-}" "python3.$minor" python3; do
+      [ -n "$c" ] || continue
+      if "$c" -c "import sys; sys.exit(sys.version_info[:2] != (3, $minor))" >/dev/null 2>&1; then
+        command -v "$c"; return
+      fi
+    done
+    if command -v pyenv >/dev/null 2>&1; then
+      for v in $(pyenv versions --bare 2>/dev/null | grep -E "^3\.$minor(\.|$)" | sort -rV); do
+        p="$(pyenv root)/versions/$v/bin/python3"
+        if [ -x "$p" ]; then echo "$p"; return; fi
+      done
     fi
   done
-  if command -v pyenv >/dev/null 2>&1; then
-    for v in $(pyenv versions --bare 2>/dev/null | grep -E '^3\.1[2-9]' | sort -rV); do
-      p="$(pyenv root)/versions/$v/bin/python3"
-      if [ -x "$p" ]; then echo "$p"; return; fi
-    done
-  fi
-  echo "error: no Python >= 3.12 found; set PYTHON=/path/to/python3.12" >&2
+  echo "error: no Python 3.12 or 3.13 found; set PYTHON=/path/to/python3.12" >&2
   exit 1
 }
 
