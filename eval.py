@@ -36,27 +36,7 @@ import sys
 with contextlib.redirect_stdout(io.StringIO()):
     from ddpg_jax import evaluation, plots, reference_eval, video
     from ddpg_jax import run as run_lib
-
-
-class UsageError(Exception):
-    pass
-
-
-class Parser(argparse.ArgumentParser):
-    """Bad arguments raise UsageError (printed as one line) instead of usage + exit."""
-
-    def error(self, message):
-        raise UsageError(message)
-
-
-def parse_int(text: str) -> int:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not value.is_integer():
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}")
-    return int(value)
+    from ddpg_jax.cli import Parser, UsageError, parse_int
 
 
 def parse_size(text: str) -> tuple[int, int]:

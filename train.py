@@ -31,6 +31,7 @@ with contextlib.redirect_stdout(io.StringIO()):
         default_config,
         paper_config,
     )
+from ddpg_jax.cli import Parser, UsageError, parse_int
 
 # Every DDPGConfig field gets a flag; this is its help text (test_train_cli checks coverage).
 DDPG_HELP = {
@@ -90,28 +91,6 @@ ENV_CHOICES = {
     "action_mode": ("gripper", "fingers"),
     "dense_obstacle_term": ("proximity", "literal"),
 }
-
-
-class UsageError(Exception):
-    pass
-
-
-class Parser(argparse.ArgumentParser):
-    """Bad arguments raise UsageError (printed as one line) instead of usage + exit."""
-
-    def error(self, message):
-        raise UsageError(message)
-
-
-def parse_int(text: str) -> int:
-    """'4096', '1_000_000' or '1e6'."""
-    try:
-        return int(text.replace("_", ""))
-    except ValueError:
-        value = float(text)
-        if not value.is_integer():
-            raise argparse.ArgumentTypeError(f"not an int: {text!r}") from None
-        return int(value)
 
 
 def optional(parse):

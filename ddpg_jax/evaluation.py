@@ -101,27 +101,41 @@ def outcome_table(outcomes: dict[str, np.ndarray], has_obstacle: bool) -> dict:
 # ------------------------------------------------------------ the unroll
 
 
+def policy_unroll(env, networks, actor_params, normalizer, key, index, record=None):
+    """Episodes ``index`` (E,) of the deterministic policy (no exploration noise).
+
+    Episode i resets from ``fold_in(key, i)``, so it is the same episode
+    whatever batch it runs in. Returns the final state and, if ``record`` is
+    given, ``record(state)`` at every step stacked as (T + 1, E, ...) (the reset
+    state first); else None.
+    """
+    keys = jax.vmap(lambda i: jax.random.fold_in(key, i))(index)
+    state = jax.vmap(env.reset)(keys)
+
+    def step(state, _):
+        obs = state.obs
+        action = networks.policy(actor_params, normalizer, obs["observation"], obs["desired_goal"])
+        state = jax.vmap(env.step)(state, action)
+        return state, None if record is None else record(state)
+
+    final, frames = jax.lax.scan(step, state, None, length=env.episode_length)
+    if record is not None:
+        frames = jax.tree.map(
+            lambda f, rest: jnp.concatenate([f[None], rest]), record(state), frames
+        )
+    return final, frames
+
+
 def make_chunk_fn(env, config, chunk: int) -> Callable:
     """Jitted ``(actor_params, normalizer, key, start) -> per-episode outcomes (chunk,)``.
 
     ``start`` is traced: every chunk runs the same compiled program.
     """
     networks = networks_for(env, config)
-    num_steps = env.episode_length
 
     def run_chunk(actor_params, normalizer, key, start):
         index = start + jnp.arange(chunk, dtype=jnp.int32)
-        keys = jax.vmap(lambda i: jax.random.fold_in(key, i))(index)
-        state = jax.vmap(env.reset)(keys)
-
-        def step(state, _):
-            obs = state.obs
-            action = networks.policy(
-                actor_params, normalizer, obs["observation"], obs["desired_goal"]
-            )
-            return jax.vmap(env.step)(state, action), None
-
-        final, _ = jax.lax.scan(step, state, None, length=num_steps)
+        final, _ = policy_unroll(env, networks, actor_params, normalizer, key, index)
         metrics = final.metrics
         distance = metrics.get("distance")
         if distance is None:

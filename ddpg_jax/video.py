@@ -167,6 +167,7 @@ def make_record_fn(env, config, episodes: int):
     import jax
     import jax.numpy as jnp
 
+    from ddpg_jax.evaluation import policy_unroll
     from ddpg_jax.training import networks_for
 
     networks = networks_for(env, config)
@@ -182,24 +183,10 @@ def make_record_fn(env, config, episodes: int):
 
     def record(actor_params, normalizer, key):
         index = jnp.arange(episodes, dtype=jnp.int32)
-        keys = jax.vmap(lambda i: jax.random.fold_in(key, i))(index)
-        state = jax.vmap(env.reset)(keys)
-
-        def step(state, _):
-            obs = state.obs
-            action = networks.policy(
-                actor_params, normalizer, obs["observation"], obs["desired_goal"]
-            )
-            state = jax.vmap(env.step)(state, action)
-            return state, frame(state)
-
-        final, frames = jax.lax.scan(step, state, None, length=env.episode_length)
-        first = frame(state)
-        out = jax.tree.map(
-            lambda f, rest: jnp.concatenate([f[:, None], jnp.swapaxes(rest, 0, 1)], axis=1),
-            first,
-            frames,
+        final, frames = policy_unroll(
+            env, networks, actor_params, normalizer, key, index, record=frame
         )
+        out = jax.tree.map(lambda f: jnp.swapaxes(f, 0, 1), frames)  # (E, T + 1, ...)
         out["is_success"] = final.metrics["is_success"]
         out["collided"] = final.metrics["collided"]
         return out
