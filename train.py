@@ -195,6 +195,13 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("fetch", "point"),
         help="'point': the tiny PointReach env (tests, debugging) [fetch]",
     )
+    run.add_argument(
+        "--time-limit",
+        type=float,
+        metavar="SECONDS",
+        help="stop after the epoch that ends past this wall-clock budget (compile "
+        "included), checkpointed; --resume continues [no limit]",
+    )
     run.add_argument("--debug-nan-epoch", type=parse_int, help=argparse.SUPPRESS)
 
     hints = typing.get_type_hints(DDPGConfig)
@@ -318,6 +325,12 @@ def main(argv: list[str] | None = None) -> int:
             f"python train.py --resume {result.run_dir}"
         )
         return 128 + int(result.stopped_by)
+    if result.time_limit_reached:
+        print(
+            f"time limit reached after epoch {result.epoch} of {setup.spec.epochs} "
+            f"(checkpoint saved); continue with: python train.py --resume {result.run_dir}"
+        )
+        return 0
     last = result.records[-1] if result.records else None
     summary = f"done: epoch {result.epoch} of {setup.spec.epochs} in {result.run_dir}"
     if last is not None:

@@ -289,6 +289,9 @@ class Setup:
     keep_checkpoints: int = 3
     jax_cache_dir: str | None = None
     debug_nan_epoch: int | None = None  # tests: poison the critic before this epoch
+    # Stop (checkpointed, resumable) after the epoch that ends past this many
+    # seconds of this process's wall clock, compile included; None: no limit.
+    time_limit: float | None = None
     devices: int = 1  # local devices the envs and the buffer are spread over (data parallel)
 
 
@@ -325,7 +328,7 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
 
     Besides EnvConfig, DDPGConfig and RUN_FIELDS fields, options may hold
     run_dir, resume (True or a run directory), allow_slow_cpu,
-    keep_checkpoints, jax_cache_dir, debug_nan_epoch and devices (default:
+    keep_checkpoints, jax_cache_dir, debug_nan_epoch, time_limit and devices (default:
     all local devices).
     """
     options = dict(options)
@@ -337,8 +340,12 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
         keep_checkpoints=options.pop("keep_checkpoints", 3),
         jax_cache_dir=resolve_jax_cache_dir(options.pop("jax_cache_dir", None)),
         debug_nan_epoch=options.pop("debug_nan_epoch", None),
+        time_limit=options.pop("time_limit", None),
     )
     devices = _check_devices(options.pop("devices", None))
+    limit = control["time_limit"]
+    if limit is not None and (not isinstance(limit, (int, float)) or not limit > 0):
+        raise RunError(f"--time-limit must be a number of seconds > 0, got {limit!r}")
     if not isinstance(control["keep_checkpoints"], int) or control["keep_checkpoints"] < 1:
         raise RunError(
             f"--keep-checkpoints must be a positive int, got {control['keep_checkpoints']!r}"
@@ -448,6 +455,7 @@ class RunResult:
     epoch: int  # last completed (and checkpointed) epoch
     records: list = dataclasses.field(default_factory=list)  # this process's epoch records
     stopped_by: int | None = None  # the signal that stopped the run early
+    time_limit_reached: bool = False  # stopped early by Setup.time_limit
 
 
 class GracefulStop:
@@ -880,6 +888,10 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
             events.epoch(record)
             if stop.requested:
                 result.stopped_by = stop.signum
+                break
+            elapsed = time.perf_counter() - process_start
+            if setup.time_limit is not None and elapsed >= setup.time_limit and epoch < spec.epochs:
+                result.time_limit_reached = True
                 break
     return result
 

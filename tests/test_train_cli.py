@@ -412,3 +412,22 @@ def test_fetch_smoke_run_on_cpu_writes_logs_and_a_checkpoint(tmp_path, jax_cache
     code, _, err = cli("--resume", run_dir, "--scenario", "s2", cache=jax_cache)
     assert code == 2 and err.count("\n") == 1 and "scenario 's1' (stored) vs 's2'" in err, err
     assert snapshot(run_dir) == before
+
+
+def test_time_limit_stops_after_an_epoch_and_resume_finishes(tmp_path, jax_cache):
+    run_dir = tmp_path / "limited"
+    code, out, err = cli(*POINT, "--epochs", 3, "--time-limit", 1e-3, "--run-dir", run_dir,
+                         cache=jax_cache)  # fmt: skip
+    assert code == 0, err
+    assert "time limit reached after epoch 1 of 3" in out
+    assert [int(r["epoch"]) for r in read_metrics_csv(run_dir / "metrics.csv")] == [1]
+    code, out, err = cli("--resume", run_dir, "--epochs", 3, cache=jax_cache)
+    assert code == 0, err
+    assert [int(r["epoch"]) for r in read_metrics_csv(run_dir / "metrics.csv")] == [1, 2, 3]
+
+
+@pytest.mark.parametrize("value", ["0", "-5", "abc"])
+def test_bad_time_limit_fails_cleanly(tmp_path, jax_cache, value):
+    code, _, err = cli(*POINT, "--time-limit", value, "--run-dir", tmp_path / "r", cache=jax_cache)
+    assert code == 2 and err.startswith("error:") and err.count("\n") == 1, err
+    assert not (tmp_path / "r").exists()
