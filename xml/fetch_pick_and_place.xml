@@ -11,9 +11,12 @@
     no meshes. contype/conaffinity bits limit contacts to the pairs that matter
     (geoms without bits are visual only):
         geom            contype conaffinity   collides with
-        block              1        1         table, floor, gripper, obstacle
-        table, floor       1        0         block, gripper
-        palm, fingers      2        1         block, table, floor, obstacle
+        block              1       17         table, floor, gripper, obstacle
+        table              1        0         block, gripper
+        floor             16        0         block (the gripper cannot reach it:
+                                              its 12 box-plane contacts would only
+                                              add solver rows)
+        palm, fingers      2        1         block, table, obstacle
         arm capsules       4        0         obstacle
         obstacle           8        7         block, gripper, arm
     Contact parameters are then mixed from the geoms as in the reference.
@@ -75,7 +78,7 @@
     <camera name="workspace" mode="fixed" pos="2.65 1.92 1.13" xyaxes="-0.669 0.743 0 -0.180 -0.162 0.970"
             fovy="45"/>
     <geom name="floor" type="plane" pos="0.8 0.75 0" size="0.85 0.7 1" material="floor_mat"
-          condim="3" contype="1" conaffinity="0"/>
+          condim="3" contype="16" conaffinity="0"/>
 
     <!-- Fixed base, torso and head: the reference's pose, visual only. -->
     <body name="base_link" pos="0.6919 0.7441 0" childclass="fetch">
@@ -166,7 +169,7 @@
     <body name="object0" pos="1.25 0.53 0.425">
       <joint name="object0:joint" type="free" damping="0.01"/>
       <geom name="object0" type="box" size="0.025 0.025 0.025" mass="2" condim="3"
-            material="block_mat" contype="1" conaffinity="1"/>
+            material="block_mat" contype="1" conaffinity="17"/>
       <site name="object0" size="0.02" rgba="1 0 0 1"/>
     </body>
 
