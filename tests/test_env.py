@@ -260,3 +260,25 @@ def test_five_dimensional_action_mode_drives_fingers_separately():
     q = np.asarray(state.qpos[env._finger_qadr])  # (right, left)
     # Actuators are (left, right): right opens by +1, left closes by -1.
     np.testing.assert_allclose(np.asarray(data.ctrl), [q[1] - 1.0, q[0] + 1.0], atol=1e-6)
+
+
+def test_only_the_contacts_that_matter_are_computed(s1, s2):
+    """MJX computes every candidate contact each substep: the scene's contact
+    bits must leave exactly these pairs (the obstacle's only in S2)."""
+    import mujoco
+
+    def pairs(jitted):
+        m = jitted.env.mj_model
+        con = jitted.reset(jitted.keys(0)).data._impl.contact
+        name = lambda g: mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, int(g))
+        g1, g2 = np.asarray(con.geom1)[0], np.asarray(con.geom2)[0]
+        return {frozenset((name(a), name(b))) for a, b in zip(g1, g2, strict=True)}
+
+    gripper = ("palm", "r_finger", "l_finger")
+    s1_pairs = {frozenset(("object0", "table")), frozenset(("object0", "floor"))}
+    s1_pairs |= {frozenset((g, other)) for g in gripper for other in ("object0", "table")}
+    arm = ("shoulder_pan", "shoulder_lift", "upperarm_roll", "elbow_flex", "forearm_roll",
+           "wrist_flex", "wrist_roll")  # fmt: skip
+    obstacle_pairs = {frozenset(("obstacle", g)) for g in (*arm, *gripper, "object0")}
+    assert pairs(s1) == s1_pairs
+    assert pairs(s2) == s1_pairs | obstacle_pairs
