@@ -41,8 +41,11 @@ def make_random_rollout(env: FetchPickAndPlace, num_envs: int, steps: int):
     return rollout
 
 
-def measure_mjx(scenario: str, num_envs: int, steps: int, repeats: int) -> dict:
-    env = FetchPickAndPlace(EnvConfig(scenario=scenario, episode_length=steps))
+def measure_mjx(scenario: str, num_envs: int, steps: int, repeats: int, **env_overrides) -> dict:
+    """Compile+run time of the first call, then the best of ``repeats`` calls;
+    ``env_overrides`` are further EnvConfig fields (physics variants)."""
+    config = EnvConfig(scenario=scenario, episode_length=steps, **env_overrides)
+    env = FetchPickAndPlace(config)
     rollout = make_random_rollout(env, num_envs, steps)
     t0 = time.perf_counter()
     jax.block_until_ready(rollout(jax.random.PRNGKey(0)))
@@ -58,6 +61,7 @@ def measure_mjx(scenario: str, num_envs: int, steps: int, repeats: int) -> dict:
         "scenario": scenario,
         "num_envs": num_envs,
         "steps": steps,
+        "substeps": env.n_substeps,
         "compile_s": round(first - best, 2),
         "run_s": round(best, 4),
         "env_steps_per_s": num_envs * steps / best,

@@ -16,12 +16,11 @@ import argparse
 import json
 import os
 import sys
-import time
 
 import jax
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-from benchmarks.env_throughput import make_random_rollout  # noqa: E402
+from benchmarks.env_throughput import measure_mjx  # noqa: E402
 from mjx_fetch import EnvConfig, FetchPickAndPlace  # noqa: E402
 from mjx_fetch.parity import parity_errors, reference_expert_runs, replay_in_mjx  # noqa: E402
 
@@ -36,14 +35,7 @@ VARIANTS = {
 
 
 def measure(name: str, overrides: dict, scenario: str, num_envs: int, steps: int, ref: dict):
-    env = FetchPickAndPlace(EnvConfig(scenario=scenario, episode_length=steps, **overrides))
-    rollout = make_random_rollout(env, num_envs, steps)
-    t0 = time.perf_counter()
-    jax.block_until_ready(rollout(jax.random.PRNGKey(0)))
-    compile_s = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    jax.block_until_ready(rollout(jax.random.PRNGKey(1)))
-    run_s = time.perf_counter() - t0
+    speed = measure_mjx(scenario, num_envs, steps, repeats=1, **overrides)
     # Parity always on S1 (the reference has no obstacle), default episode length.
     s1 = FetchPickAndPlace(EnvConfig(scenario="s1", **overrides))
     mjx_obs = replay_in_mjx(
@@ -54,9 +46,9 @@ def measure(name: str, overrides: dict, scenario: str, num_envs: int, steps: int
     return {
         "variant": name,
         "overrides": overrides,
-        "substeps": env.n_substeps,
-        "env_steps_per_s": num_envs * steps / run_s,
-        "compile_s": round(compile_s - run_s, 1),
+        "substeps": speed["substeps"],
+        "env_steps_per_s": speed["env_steps_per_s"],
+        "compile_s": speed["compile_s"],
         **errors,
         "parity_ok": ok,
     }

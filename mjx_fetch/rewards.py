@@ -55,7 +55,7 @@ def compute_reward(
     return reward.astype(jnp.float32)
 
 
-def reward_range(config: EnvConfig, episode_length: int | None = None) -> tuple[float, float]:
+def reward_range(config: EnvConfig) -> tuple[float, float]:
     """Bounds (low, high) of one step's reward where they are known, else -inf.
 
     The trainer uses the lower bound to clip critic targets at low / (1 - gamma).
