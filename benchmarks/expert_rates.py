@@ -1,6 +1,7 @@
 """Success and collision rates of the scripted expert, MJX and reference.
 
     python benchmarks/expert_rates.py --episodes 4096 --reference-episodes 300
+    python benchmarks/expert_rates.py --timestep 0.008 --reference-episodes 0   # a physics variant
 
 MJX: one jitted, vmapped rollout of the expert per scenario. Reference:
 the same expert (closed loop on its own observations) on Gymnasium-Robotics
@@ -109,16 +110,26 @@ def main(argv=None):
         default=[None],
         help="S2 obstacle radii to try with each height range",
     )
+    p.add_argument(
+        "--timestep", type=float, help="physics timestep override (s), as EnvConfig.timestep"
+    )
     p.add_argument("--skip-s1", action="store_true")
     p.add_argument("--out")
     args = p.parse_args(argv)
     rows = []
     if not args.skip_s1:
-        rows.append(mjx_rates(EnvConfig(scenario="s1"), args.episodes, args.seed))
+        rows.append(
+            mjx_rates(EnvConfig(scenario="s1", timestep=args.timestep), args.episodes, args.seed)
+        )
         print(rows[-1], flush=True)
     for z in args.obstacle_z or [EnvConfig.obstacle_z_range]:
         for radius in args.obstacle_radius:
-            cfg = EnvConfig(scenario="s2", obstacle_z_range=tuple(z), obstacle_radius=radius)
+            cfg = EnvConfig(
+                scenario="s2",
+                obstacle_z_range=tuple(z),
+                obstacle_radius=radius,
+                timestep=args.timestep,
+            )
             row = mjx_rates(cfg, args.episodes, args.seed)
             rows.append({**row, "obstacle_z": cfg.obstacle_z_range, "radius": radius})
             print(rows[-1], flush=True)
