@@ -40,3 +40,24 @@ def test_time_to_success_picks_the_first_epoch_at_each_level():
 def test_time_to_success_rejects_an_empty_log():
     with pytest.raises(ValueError):
         summarize([], [0.9])
+
+
+def test_epoch_profile_splits_a_cycle_into_its_terms():
+    from benchmarks.epoch_profile import derive
+
+    # 4096 envs x 100 steps; 1001 updates add 1.0 s over the 1-update epoch.
+    d = derive(
+        physics_s=3.0,
+        rollout_s=3.2,
+        cycle_s=4.5,
+        cycle_1_batch_s=3.5,
+        n_batches=1001,
+        env_steps=409_600,
+    )
+    assert d["update_ms"] == pytest.approx(1.0)
+    assert d["updates_s"] == pytest.approx(1.001)
+    assert d["rest_s"] == pytest.approx(3.5 - 3.2 - 0.001)
+    assert d["training_env_steps_per_s"] == pytest.approx(409_600 / 4.5)
+    assert d["pure_env_steps_per_s"] == pytest.approx(409_600 / 3.0)
+    single = derive(3.0, 3.2, 3.5, 3.5, n_batches=1, env_steps=100)
+    assert single["update_ms"] != single["update_ms"]  # NaN: not measurable from one update

@@ -1,0 +1,209 @@
+"""Where a training cycle's time goes: physics, rollout, updates, buffer.
+
+Each term is timed on the real code, compiled once, best of --repeats calls:
+
+* physics:  reset + T vmapped env steps with random actions (env_throughput);
+* rollout:  the training rollout, physics plus actor and exploration noise
+  (ddpg_jax.rollout with the config's exploration);
+* epoch:    ddpg_jax.training.make_train_epoch, per cycle;
+* epoch@1:  the same epoch with n_batches = 1.
+
+From these: updates = (epoch - epoch@1) · n_batches / (n_batches - 1), one
+update's cost (HER sampling included), and the rest (buffer insertion,
+normaliser update, the first update) = epoch@1 - rollout - one update.
+
+    python benchmarks/epoch_profile.py --scenario s1 --num-envs 4096 --n-batches 1000
+    python benchmarks/epoch_profile.py --num-envs 4 --steps 5 --n-batches 3 \\
+        --batch-size 16 --buffer-size 400 --n-cycles 1 --repeats 1      # CPU smoke
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import sys
+import time
+
+import jax
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from benchmarks.env_throughput import measure_mjx  # noqa: E402
+from ddpg_jax.config import preset  # noqa: E402
+from ddpg_jax.exploration import make_explore  # noqa: E402
+from ddpg_jax.rollout import make_rollout  # noqa: E402
+from ddpg_jax.training import init_train_state, make_train_epoch, networks_for  # noqa: E402
+from mjx_fetch import EnvConfig, FetchPickAndPlace  # noqa: E402
+from mjx_fetch.rewards import reward_range  # noqa: E402
+
+
+def best_time(fn, repeats: int) -> tuple[float, float]:
+    """(first call incl. compile, best of ``repeats`` later calls), seconds.
+
+    ``fn(i)`` runs call i and returns something to block on.
+    """
+    t0 = time.perf_counter()
+    jax.block_until_ready(fn(0))
+    first = time.perf_counter() - t0
+    times = []
+    for i in range(repeats):
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn(i + 1))
+        times.append(time.perf_counter() - t0)
+    return first, min(times)
+
+
+def time_epoch(env, config, repeats: int) -> tuple[float, float]:
+    """(compile s, best seconds per cycle) of the jitted training epoch."""
+    train_epoch = make_train_epoch(env, config, donate=True)
+    state = {"ts": init_train_state(jax.random.PRNGKey(0), env, config)}
+
+    def call(_):
+        state["ts"], metrics = train_epoch(state["ts"])
+        return metrics
+
+    first, best = best_time(call, repeats)
+    return first - best, best / config.n_cycles
+
+
+def profile(env_config: EnvConfig, config, repeats: int) -> dict:
+    env = FetchPickAndPlace(env_config)
+    n, t = config.num_envs, env.episode_length
+    physics = measure_mjx(env_config.scenario, n, t, repeats, **_physics_overrides(env_config))
+    rollout = jax.jit(
+        make_rollout(env, networks_for(env, config), make_explore(config)),
+        static_argnums=(3,),
+    )
+    fresh = init_train_state(jax.random.PRNGKey(0), env, config)
+    actor_params, normalizer = fresh.actor_params, fresh.normalizer
+    del fresh  # free its buffer before the epochs allocate theirs
+    _, rollout_s = best_time(
+        lambda i: rollout(actor_params, normalizer, jax.random.PRNGKey(i), n).episodes, repeats
+    )
+    epoch_compile, epoch_s = time_epoch(env, config, repeats)
+    _, epoch1_s = time_epoch(env, dataclasses.replace(config, n_batches=1), repeats)
+    return {
+        "device": jax.devices()[0].device_kind,
+        "scenario": env_config.scenario,
+        "num_envs": n,
+        "episode_length": t,
+        "n_batches": config.n_batches,
+        "batch_size": config.batch_size,
+        "epoch_compile_s": epoch_compile,
+        **derive(
+            n * t / physics["env_steps_per_s"],
+            rollout_s,
+            epoch_s,
+            epoch1_s,
+            config.n_batches,
+            n * t,
+        ),
+    }
+
+
+def derive(
+    physics_s: float,
+    rollout_s: float,
+    cycle_s: float,
+    cycle_1_batch_s: float,
+    n_batches: int,
+    env_steps: int,
+) -> dict:
+    """The profile's terms (seconds per cycle) from the four timings.
+
+    Updates cost (cycle - cycle@1) / (n_batches - 1) each (NaN when
+    n_batches is 1); the rest is cycle@1 - rollout - one update.
+    """
+    per_update = (cycle_s - cycle_1_batch_s) / (n_batches - 1) if n_batches > 1 else float("nan")
+    return {
+        "physics_s": physics_s,
+        "rollout_s": rollout_s,
+        "cycle_s": cycle_s,
+        "cycle_1_batch_s": cycle_1_batch_s,
+        "updates_s": per_update * n_batches,
+        "update_ms": 1000 * per_update,
+        "rest_s": cycle_1_batch_s - rollout_s - (per_update if n_batches > 1 else 0.0),
+        "training_env_steps_per_s": env_steps / cycle_s,
+        "pure_env_steps_per_s": env_steps / physics_s,
+    }
+
+
+def _physics_overrides(env_config: EnvConfig) -> dict:
+    names = ("timestep", "solver_iterations", "solver_ls_iterations")
+    return {k: getattr(env_config, k) for k in names if getattr(env_config, k) is not None}
+
+
+def print_table(r: dict) -> None:
+    cycle = r["cycle_s"]
+    print(
+        f"\n{r['device']}, {r['scenario']}, {r['num_envs']} envs x T={r['episode_length']}, "
+        f"{r['n_batches']} updates of batch {r['batch_size']} per cycle; "
+        f"epoch compile {r['epoch_compile_s']:.1f} s"
+    )
+    print("| term | s per cycle | share of the cycle |")
+    print("|---|---|---|")
+    rows = [
+        ("physics (random actions)", r["physics_s"]),
+        ("rollout (physics + actor + noise)", r["rollout_s"]),
+        (f"updates ({r['update_ms']:.3f} ms each, sampling incl.)", r["updates_s"]),
+        ("rest (buffer insert, normaliser, 1st update)", r["rest_s"]),
+        ("whole cycle", cycle),
+    ]
+    for name, seconds in rows:
+        print(f"| {name} | {seconds:.3f} | {100 * seconds / cycle:.0f}% |")
+    print(
+        f"training {r['training_env_steps_per_s']:,.0f} env-steps/s = "
+        f"{100 * r['training_env_steps_per_s'] / r['pure_env_steps_per_s']:.0f}% of the pure "
+        f"env's {r['pure_env_steps_per_s']:,.0f}"
+    )
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--scenario", default="s1", choices=["s1", "s2"])
+    p.add_argument("--reward", default="sparse", choices=["sparse", "dense"])
+    p.add_argument("--preset", default="default", choices=["default", "paper"])
+    p.add_argument("--num-envs", type=int, default=4096)
+    p.add_argument("--steps", type=int, default=100, help="episode length T")
+    p.add_argument("--n-batches", type=int, help="updates per cycle [preset's]")
+    p.add_argument("--batch-size", type=int, help="[preset's]")
+    p.add_argument("--buffer-size", type=int, help="transitions [preset's]")
+    p.add_argument("--n-cycles", type=int, default=2, help="cycles per timed epoch")
+    p.add_argument("--timestep", type=float, help="physics timestep override (s)")
+    p.add_argument("--repeats", type=int, default=2)
+    p.add_argument("--out", help="write the result as JSON here")
+    args = p.parse_args(argv)
+    for name in ("num_envs", "steps", "n_cycles", "repeats"):
+        if getattr(args, name) < 1:
+            p.error(f"--{name.replace('_', '-')} must be positive")
+    env_config = EnvConfig(
+        scenario=args.scenario,
+        reward=args.reward,
+        episode_length=args.steps,
+        timestep=args.timestep,
+    )
+    low, high = reward_range(env_config)
+    overrides = {
+        "num_envs": args.num_envs,
+        "n_cycles": args.n_cycles,
+        "reward_min": low if low > -float("inf") else None,
+        "reward_max": high if high < float("inf") else None,
+    }
+    for name in ("n_batches", "batch_size", "buffer_size"):
+        if getattr(args, name) is not None:
+            overrides[name] = getattr(args, name)
+    try:
+        config = preset(args.preset, **overrides)
+        config.capacity_episodes(args.steps)
+    except ValueError as e:
+        p.error(str(e))
+    result = profile(env_config, config, args.repeats)
+    if args.out:
+        with open(args.out, "w") as f:
+            json.dump(result, f, indent=1)
+    print_table(result)
+
+
+if __name__ == "__main__":
+    main()
