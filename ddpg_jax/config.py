@@ -9,14 +9,18 @@ Two presets:
   (DESIGN.md §5). A cycle of 4096 envs × 100 steps yields 409,600 transitions,
   two hundred times what 19 baselines workers collect per cycle, so the learner
   takes larger batches (16384: large critic batches keep updates stable and
-  cost little on the GPU, 0.75 ms per update at this size on one H100), more
-  updates per cycle (200, about 8 replays of each new transition, ≈0.15 s
-  beside ≥1.4 s of physics), the baselines learning rate 1e-3 (large batches
-  have little gradient noise, so the paper's 1e-4 would only slow learning),
-  a polyak step every 40 updates (the baselines rate of target updates per
-  gradient step) and a buffer of 2e7 transitions (≈49 cycles, ≈3 GB at Fetch
-  sizes; 1e6 would hold only 2.4 cycles and make the learner almost
-  on-policy). These values are educated guesses, to be tuned on the GPU.
+  cost little on the GPU, ~0.7 ms per update at this size on one H100) and
+  many more updates per cycle: 1000, about 40 replays of each new transition,
+  ≈0.7 s beside ≈3.8 s of physics. On one H100 (benchmarks/RESULTS.md, S1
+  sparse) test success tracked the number of updates, not of env steps: 4096
+  envs with 1000 updates per cycle and 1024 envs with 500 crossed 50% at 20k
+  and 22.5k updates, after 8.2M and 4.6M env steps. The rest: the baselines
+  learning rate 1e-3 (large batches have little gradient noise, so the
+  paper's 1e-4 would only slow learning), a polyak step every 40 updates (the
+  baselines rate of target updates per gradient step), 5 cycles per epoch
+  (a test evaluation every ~25 s) and a buffer of 2e7 transitions (≈49 cycles,
+  ≈2.8 GB at Fetch sizes; 1e6 would hold only 2.4 cycles and make the learner
+  almost on-policy).
 """
 
 from __future__ import annotations
@@ -238,10 +242,10 @@ def default_config(**overrides) -> DDPGConfig:
         polyak=0.95,
         target_update_every=40,
         gamma=None,
-        n_cycles=10,
+        n_cycles=5,
         num_envs=4096,
         rollouts_per_cycle=1,
-        n_batches=200,
+        n_batches=1000,
         batch_size=16384,
         n_test_rollouts=1024,
         random_eps=0.3,
