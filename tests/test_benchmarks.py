@@ -61,3 +61,33 @@ def test_epoch_profile_splits_a_cycle_into_its_terms():
     assert d["pure_env_steps_per_s"] == pytest.approx(409_600 / 3.0)
     single = derive(3.0, 3.2, 3.5, 3.5, n_batches=1, env_steps=100)
     assert single["update_ms"] != single["update_ms"]  # NaN: not measurable from one update
+
+
+def test_sweep_reports_each_case_and_a_failed_one(tmp_path):
+    from benchmarks import sweep
+
+    metrics_dir = tmp_path / "ok"
+    metrics_dir.mkdir()
+    rows = [_row(1, 0.4, 50.0, 10.0), _row(2, 0.93, 60.0, 100.0)]
+    header = ",".join(rows[0])
+    lines = [header] + [",".join(r.values()) for r in rows]
+    (metrics_dir / "metrics.csv").write_text("\n".join(lines) + "\n")
+    ok = sweep.case_row("ok", "--n-batches 5", metrics_dir, 0, [0.5, 0.95])
+    assert ok["reached"][0.5]["wall_time"] == 60.0 and ok["reached"][0.95] is None
+    table = sweep.format_table([ok, {"case": "bad", "flags": "-x", "exit": 2}], [0.5, 0.95])
+    lines = table.splitlines()
+    assert lines[2].startswith("| ok | `--n-batches 5` | 2 | 2,000 | 60 | 93.0 | 93.0 | 60 | - |")
+    assert "failed (exit 2)" in lines[3]
+    assert all(line.count("|") == lines[0].count("|") for line in lines)
+
+
+def test_sweep_runs_train_py_and_keeps_going_past_a_bad_case(tmp_path):
+    from benchmarks import sweep
+
+    out = tmp_path / "sweep"
+    code = sweep.main(["--out-dir", str(out), "--case", "bad", "--batch-size 0"])
+    assert code == 1
+    assert "batch_size" in (out / "bad.log").read_text()
+    assert "failed (exit 2)" in (out / "sweep.md").read_text()
+    with pytest.raises(SystemExit):  # the same names again: refused, nothing overwritten
+        sweep.main(["--out-dir", str(out), "--case", "bad", "--batch-size 0"])
