@@ -74,6 +74,8 @@ def test_sweep_reports_each_case_and_a_failed_one(tmp_path):
     (metrics_dir / "metrics.csv").write_text("\n".join(lines) + "\n")
     ok = sweep.case_row("ok", "--n-batches 5", metrics_dir, 0, [0.5, 0.95])
     assert ok["reached"][0.5]["wall_time"] == 60.0 and ok["reached"][0.95] is None
+    assert [c["test/is_success"] for c in ok["curve"]] == [0.4, 0.93]
+    assert ok["curve"][1]["wall_time"] == 60.0 and ok["curve"][1]["loss/critic"] is None
     table = sweep.format_table([ok, {"case": "bad", "flags": "-x", "exit": 2}], [0.5, 0.95])
     lines = table.splitlines()
     assert lines[2].startswith("| ok | `--n-batches 5` | 2 | 2,000 | 60 | 93.0 | 93.0 | 60 | - |")
