@@ -25,6 +25,7 @@ import typing
 # ddpg_jax imports brax, which imports mujoco.mjx: silence its "Failed to import warp" prints.
 with contextlib.redirect_stdout(io.StringIO()):
     from ddpg_jax.config import (
+        COMPUTE_DTYPES,
         NOISE_TYPES,
         REPLAY_STRATEGIES,
         DDPGConfig,
@@ -39,6 +40,8 @@ DDPG_HELP = {
     "actor_lr": "actor Adam learning rate",
     "critic_lr": "critic Adam learning rate",
     "max_grad_norm": "clip each network's gradient to this global norm ('none': no clipping)",
+    "compute_dtype": "matmul dtype of the networks; 'bfloat16': mixed precision, float32 "
+    "parameters and losses",
     "batch_size": "transitions per gradient update",
     "n_batches": "gradient updates (critic + actor Adam steps) per cycle",
     "n_cycles": "cycles per epoch; a cycle is rollouts of all envs, then the updates",
@@ -64,7 +67,11 @@ DDPG_HELP = {
     "ou_theta": "OU mean reversion",
     "ou_sigma": "OU noise scale",
 }
-DDPG_CHOICES = {"replay_strategy": REPLAY_STRATEGIES, "noise_type": NOISE_TYPES}
+DDPG_CHOICES = {
+    "replay_strategy": REPLAY_STRATEGIES,
+    "noise_type": NOISE_TYPES,
+    "compute_dtype": COMPUTE_DTYPES,
+}
 DDPG_ALIASES = {
     "n_cycles": ["--cycles-per-epoch"],
     "n_batches": ["--batches-per-cycle"],

@@ -30,6 +30,7 @@ import math
 
 REPLAY_STRATEGIES = ("future", "final", "none")
 NOISE_TYPES = ("gaussian", "ou")
+COMPUTE_DTYPES = ("float32", "bfloat16")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -42,6 +43,9 @@ class DDPGConfig:
     critic_lr: float = 1e-3
     # Global-norm gradient clipping of each network; None: no clipping (baselines).
     max_grad_norm: float | None = None
+    # Matmul dtype of both networks; parameters, optimiser states and losses
+    # stay float32 ("bfloat16": mixed precision).
+    compute_dtype: str = "float32"
 
     # Learner schedule: an epoch is n_cycles cycles; a cycle is rollouts_per_cycle
     # rollouts of num_envs parallel envs, then n_batches gradient updates.
@@ -144,6 +148,11 @@ class DDPGConfig:
         )
         _check(_is_int(self.replay_k) and self.replay_k >= 0, "replay_k", "must be an int >= 0")
         _check(self.noise_type in NOISE_TYPES, "noise_type", f"must be one of {NOISE_TYPES}")
+        _check(
+            self.compute_dtype in COMPUTE_DTYPES,
+            "compute_dtype",
+            f"must be one of {COMPUTE_DTYPES}",
+        )
         _check(_finite(self.noise_eps) and self.noise_eps >= 0, "noise_eps", "must be >= 0")
         _check(
             _finite(self.random_eps) and 0.0 <= self.random_eps <= 1.0,

@@ -3,12 +3,15 @@
 Both networks see ``concat(norm(observation), norm(goal))`` (the critic also
 the action, which needs no scaling since max_u = 1); weights are Glorot-uniform
 as in baselines (TF's xavier initializer), biases zero, activations ReLU.
+With ``compute_dtype`` bfloat16 the layers compute in bfloat16 on float32
+parameters (mixed precision); outputs are float32 either way.
 """
 
 from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
+from typing import Any
 
 import flax.linen as nn
 import jax
@@ -18,8 +21,13 @@ from ddpg_jax import normalizer as norm_lib
 from ddpg_jax.config import DDPGConfig
 
 
-def _dense(features: int) -> nn.Dense:
-    return nn.Dense(features, kernel_init=nn.initializers.glorot_uniform())
+def _dense(features: int, dtype) -> nn.Dense:
+    return nn.Dense(
+        features,
+        kernel_init=nn.initializers.glorot_uniform(),
+        dtype=dtype,
+        param_dtype=jnp.float32,
+    )
 
 
 class Actor(nn.Module):
@@ -27,25 +35,27 @@ class Actor(nn.Module):
 
     hidden_sizes: Sequence[int]
     action_size: int
+    dtype: Any = jnp.float32
 
     @nn.compact
     def __call__(self, x: jax.Array) -> jax.Array:
         for width in self.hidden_sizes:
-            x = nn.relu(_dense(width)(x))
-        return jnp.tanh(_dense(self.action_size)(x))
+            x = nn.relu(_dense(width, self.dtype)(x))
+        return jnp.tanh(_dense(self.action_size, self.dtype)(x)).astype(jnp.float32)
 
 
 class Critic(nn.Module):
     """(..., in), (..., action_size) -> (...,) linear Q-value."""
 
     hidden_sizes: Sequence[int]
+    dtype: Any = jnp.float32
 
     @nn.compact
     def __call__(self, x: jax.Array, action: jax.Array) -> jax.Array:
         x = jnp.concatenate([x, action], axis=-1)
         for width in self.hidden_sizes:
-            x = nn.relu(_dense(width)(x))
-        return _dense(1)(x)[..., 0]
+            x = nn.relu(_dense(width, self.dtype)(x))
+        return _dense(1, self.dtype)(x)[..., 0].astype(jnp.float32)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -96,9 +106,10 @@ class DDPGNetworks:
 def make_networks(
     observation_size: int, goal_size: int, action_size: int, config: DDPGConfig
 ) -> DDPGNetworks:
+    dtype = jnp.dtype(config.compute_dtype)
     return DDPGNetworks(
-        actor=Actor(hidden_sizes=config.hidden_sizes, action_size=action_size),
-        critic=Critic(hidden_sizes=config.hidden_sizes),
+        actor=Actor(hidden_sizes=config.hidden_sizes, action_size=action_size, dtype=dtype),
+        critic=Critic(hidden_sizes=config.hidden_sizes, dtype=dtype),
         observation_size=observation_size,
         goal_size=goal_size,
         action_size=action_size,

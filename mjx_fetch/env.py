@@ -64,11 +64,24 @@ SETTLE_STEPS = 10  # control steps of settling at construction, as the reference
 PARKED_OBSTACLE_Z = -1.0  # S1: the obstacle waits below the floor
 
 
+def _positions(m: mjx.Model, d: mjx.Data) -> mjx.Data:
+    """The position-dependent quantities of ``d`` (kinematics, com, dofs): all that
+    the observation and the next step's action read.
+
+    reset uses this instead of mjx.forward: a step recomputes every dynamic
+    quantity (contacts, constraints, accelerations) from qpos, qvel, ctrl, mocap
+    and qacc_warmstart, so the full forward pass changed nothing the next step
+    sees (test_env checks the steps are the same) and cost a second compiled
+    copy of the collision and solver code (44 s -> 18 s to compile reset on CPU).
+    """
+    return mjx.com_pos(m, mjx.kinematics(m, d))
+
+
 @struct.dataclass
 class State:
     """One environment's state. All leaves are arrays (vmappable).
 
-    data: the mjx.Data. obs: {"observation": (obs_dim,), "achieved_goal": (3,),
+    data: the mjx.Data (after reset: positions only, see _positions). obs: {"observation": (obs_dim,), "achieved_goal": (3,),
     "desired_goal": (3,)}. reward, done: float32 scalars (done = 1 from step T
     on). metrics: float32 scalars (is_success, failed_to_reach, collided,
     reached, distance, obstacle_distance, physics_unstable, nonfinite_action).
@@ -158,7 +171,7 @@ class FetchPickAndPlace:
             .at[self._mocap_obstacle]
             .set(obstacle["pos"])
         )
-        data = mjx.forward(self.mjx_model, d0.replace(qpos=qpos, mocap_pos=mocap_pos))
+        data = _positions(self.mjx_model, d0.replace(qpos=qpos, mocap_pos=mocap_pos))
         obs, reward_info = self._observe(data, obstacle, goal)
         zero = jnp.zeros((), jnp.float32)
         metrics = self._metrics(obs, reward_info, collided=zero, unstable=zero, nonfinite=zero)

@@ -174,3 +174,29 @@ def test_polyak_update_by_hand():
     new = polyak_update(target, online, polyak=0.96)
     np.testing.assert_allclose(new["w"], [0.96 * 1 + 0.04 * 3, 0.96 * 2], rtol=1e-6)
     np.testing.assert_allclose(new["b"], 0.96 * -4 + 0.04 * 6, rtol=1e-6)
+
+
+def test_bfloat16_networks_keep_float32_parameters_and_outputs():
+    """Mixed precision: the same parameters give outputs close to float32's, in float32."""
+    f32 = make_networks(OBS, GOAL, ACT, DDPGConfig(hidden_sizes=(64, 64)))
+    bf16 = make_networks(
+        OBS, GOAL, ACT, DDPGConfig(hidden_sizes=(64, 64), compute_dtype="bfloat16")
+    )
+    actor, critic = f32.init(jax.random.PRNGKey(3))
+    _, bf16_critic = bf16.init(jax.random.PRNGKey(3))
+    assert all(x.dtype == jnp.float32 for x in jax.tree.leaves(bf16_critic))
+    normalizer = norm_lib.init_normalizer(OBS, GOAL)
+    rng = np.random.default_rng(1)
+    obs = jnp.asarray(rng.normal(size=(32, OBS)), jnp.float32)
+    goal = jnp.asarray(rng.normal(size=(32, GOAL)), jnp.float32)
+    a32, a16 = (n.policy(actor, normalizer, obs, goal) for n in (f32, bf16))
+    q32, q16 = (n.q_value(critic, normalizer, obs, goal, a32) for n in (f32, bf16))
+    assert a16.dtype == jnp.float32 and q16.dtype == jnp.float32
+    np.testing.assert_allclose(a16, a32, atol=3e-2)
+    np.testing.assert_allclose(q16, q32, atol=3e-2 * float(jnp.max(jnp.abs(q32))) + 1e-2)
+    assert float(jnp.max(jnp.abs(q16 - q32))) > 0  # bfloat16 did compute
+
+
+def test_compute_dtype_is_validated():
+    with pytest.raises(ValueError, match="compute_dtype"):
+        DDPGConfig(compute_dtype="float16")

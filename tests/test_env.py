@@ -191,7 +191,7 @@ def test_nonfinite_physics_is_flagged_and_not_kept(s1):
 
 
 def test_same_key_same_result(s1):
-    a = jnp.full((BATCH, 4), 0.5)
+    a = jnp.full((BATCH, 4), 0.5, jnp.float32)  # not weakly typed: no second compile of step
     runs = []
     for _ in range(2):
         state = s1.reset(s1.keys(11))
@@ -269,7 +269,9 @@ def test_only_the_contacts_that_matter_are_computed(s1, s2):
 
     def pairs(jitted):
         m = jitted.env.mj_model
-        con = jitted.reset(jitted.keys(0)).data._impl.contact
+        # After a step: reset computes positions only, the step all contacts.
+        state = jitted.step(jitted.reset(jitted.keys(0)), jnp.zeros((BATCH, 4)))
+        con = state.data._impl.contact
         name = lambda g: mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, int(g))
         g1, g2 = np.asarray(con.geom1)[0], np.asarray(con.geom2)[0]
         return {frozenset((name(a), name(b))) for a, b in zip(g1, g2, strict=True)}
@@ -282,3 +284,36 @@ def test_only_the_contacts_that_matter_are_computed(s1, s2):
     obstacle_pairs = {frozenset(("obstacle", g)) for g in (*arm, *gripper, "object0")}
     assert pairs(s1) == s1_pairs
     assert pairs(s2) == s1_pairs | obstacle_pairs
+
+
+def test_reset_computes_positions_only_and_the_next_step_does_not_miss_the_rest(s2):
+    """reset skips mjx.forward (env._positions); a full forward of the reset state
+    on the host (C MuJoCo) gives the same next step, so nothing the step reads
+    was left stale."""
+    import mujoco
+    from mujoco import mjx
+
+    env = s2.env
+    state = s2.reset(s2.keys(3))
+    forwarded = []
+    for i in range(BATCH):
+        data_i = jax.tree.map(lambda x, i=i: x[i], state.data)
+        host = mjx.get_data(env.mj_model, data_i)
+        mujoco.mj_forward(env.mj_model, host)
+        forwarded.append(mjx.put_data(env.mj_model, host))
+    stacked = jax.tree.map(lambda *x: jnp.stack(x), *forwarded)
+    # The reset's dtypes, uncommitted like jit outputs (via numpy): the compiled step is reused.
+    stacked = jax.tree.map(
+        lambda new, old: jnp.asarray(np.asarray(new), old.dtype), stacked, state.data
+    )
+    full = state.replace(data=stacked)
+    compiled = s2.step._cache_size()
+    # The reset itself: its positions are those of the full forward pass.
+    np.testing.assert_allclose(full.data.site_xpos, state.data.site_xpos, atol=1e-6)
+    action = jnp.tile(jnp.array([0.5, -0.3, 0.2, 1.0], jnp.float32), (BATCH, 1))
+    a, b = s2.step(state, action), s2.step(full, action)
+    assert s2.step._cache_size() == compiled
+    for key in ("observation", "achieved_goal"):
+        np.testing.assert_allclose(a.obs[key], b.obs[key], atol=1e-5)
+    np.testing.assert_allclose(a.data.qpos, b.data.qpos, atol=1e-5)
+    np.testing.assert_allclose(a.data.qvel, b.data.qvel, atol=1e-4)
