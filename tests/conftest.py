@@ -48,3 +48,17 @@ def s1():
 @pytest.fixture(scope="session")
 def s2():
     return _jitted("s2")
+
+
+# The files that compile the most, in the order they should start: with two
+# workers and whole files per worker (--dist loadfile), starting them first
+# keeps one long file from running alone at the end.
+SLOWEST_FIRST = ("test_env.py", "test_train_cli.py", "test_eval_video.py", "test_ddpg_parallel.py")
+
+
+def pytest_collection_modifyitems(config, items):
+    def rank(item):
+        name = item.path.name
+        return SLOWEST_FIRST.index(name) if name in SLOWEST_FIRST else len(SLOWEST_FIRST)
+
+    items.sort(key=rank)  # stable: each file keeps its own order
