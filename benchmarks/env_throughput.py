@@ -41,21 +41,29 @@ def make_random_rollout(env: FetchPickAndPlace, num_envs: int, steps: int):
     return rollout
 
 
+def best_time(fn, repeats: int) -> tuple[float, float]:
+    """(first call incl. compile, best of ``repeats`` later calls), seconds.
+
+    ``fn(i)`` runs call i (i = 0 first) and returns something to block on.
+    """
+    t0 = time.perf_counter()
+    jax.block_until_ready(fn(0))
+    first = time.perf_counter() - t0
+    times = []
+    for i in range(repeats):
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn(i + 1))
+        times.append(time.perf_counter() - t0)
+    return first, min(times)
+
+
 def measure_mjx(scenario: str, num_envs: int, steps: int, repeats: int, **env_overrides) -> dict:
     """Compile+run time of the first call, then the best of ``repeats`` calls;
     ``env_overrides`` are further EnvConfig fields (physics variants)."""
     config = EnvConfig(scenario=scenario, episode_length=steps, **env_overrides)
     env = FetchPickAndPlace(config)
     rollout = make_random_rollout(env, num_envs, steps)
-    t0 = time.perf_counter()
-    jax.block_until_ready(rollout(jax.random.PRNGKey(0)))
-    first = time.perf_counter() - t0
-    times = []
-    for i in range(repeats):
-        t0 = time.perf_counter()
-        jax.block_until_ready(rollout(jax.random.PRNGKey(i + 1)))
-        times.append(time.perf_counter() - t0)
-    best = min(times)
+    first, best = best_time(lambda i: rollout(jax.random.PRNGKey(i)), repeats)
     return {
         "backend": "mjx",
         "scenario": scenario,

@@ -24,34 +24,17 @@ import dataclasses
 import json
 import os
 import sys
-import time
 
 import jax
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-from benchmarks.env_throughput import measure_mjx  # noqa: E402
+from benchmarks.env_throughput import best_time, measure_mjx  # noqa: E402
 from ddpg_jax.config import preset  # noqa: E402
 from ddpg_jax.exploration import make_explore  # noqa: E402
 from ddpg_jax.rollout import make_rollout  # noqa: E402
+from ddpg_jax.run import reward_bounds  # noqa: E402
 from ddpg_jax.training import init_train_state, make_train_epoch, networks_for  # noqa: E402
 from mjx_fetch import EnvConfig, FetchPickAndPlace  # noqa: E402
-from mjx_fetch.rewards import reward_range  # noqa: E402
-
-
-def best_time(fn, repeats: int) -> tuple[float, float]:
-    """(first call incl. compile, best of ``repeats`` later calls), seconds.
-
-    ``fn(i)`` runs call i and returns something to block on.
-    """
-    t0 = time.perf_counter()
-    jax.block_until_ready(fn(0))
-    first = time.perf_counter() - t0
-    times = []
-    for i in range(repeats):
-        t0 = time.perf_counter()
-        jax.block_until_ready(fn(i + 1))
-        times.append(time.perf_counter() - t0)
-    return first, min(times)
 
 
 def time_epoch(env, config, repeats: int) -> tuple[float, float]:
@@ -183,12 +166,10 @@ def main(argv=None):
         episode_length=args.steps,
         timestep=args.timestep,
     )
-    low, high = reward_range(env_config)
     overrides = {
         "num_envs": args.num_envs,
         "n_cycles": args.n_cycles,
-        "reward_min": low if low > -float("inf") else None,
-        "reward_max": high if high < float("inf") else None,
+        **reward_bounds("fetch", env_config),
     }
     for name in ("n_batches", "batch_size", "buffer_size"):
         if getattr(args, name) is not None:

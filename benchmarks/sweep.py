@@ -10,9 +10,10 @@ unless --warm-cache), its output in OUT/<name>.log. Then one table: time to
 each test-success level (compile included), best and final success, training
 env-steps/s, from each run's metrics.csv (benchmarks/time_to_success.py).
 The table also goes to OUT/sweep.md, and to OUT/sweep.json with each case's
-per-epoch curve (success, losses, Q against env steps, updates and wall time). A case that fails
-gets its exit code in the table and the sweep goes on; Ctrl-C stops the case
-in flight (train.py checkpoints it) and reports what ran.
+per-epoch curve (success, losses, Q against env steps, updates and wall
+time). A case that fails gets its exit code in the table and the sweep goes
+on; Ctrl-C stops the case in flight (train.py checkpoints it) and reports
+what ran.
 """
 
 from __future__ import annotations
@@ -55,6 +56,13 @@ def run_case(cmd: list[str], log_path: Path) -> int:
             raise
 
 
+# Per-epoch columns of metrics.csv that sweep.json keeps for each case.
+CURVE = (
+    "epoch", "env_steps", "updates", "wall_time", "test/is_success", "rollout/is_success",
+    "rollout/collided", "loss/critic", "loss/actor", "q/policy",
+)  # fmt: skip
+
+
 def case_row(name: str, flags: str, run_dir: Path, code: int, levels: list[float]) -> dict:
     row = {"case": name, "flags": flags, "exit": code}
     metrics = run_dir / "metrics.csv"
@@ -65,13 +73,6 @@ def case_row(name: str, flags: str, run_dir: Path, code: int, levels: list[float
         row["env_steps"] = int(rows[-1]["env_steps"])
         row["curve"] = [{k: _number(r.get(k, "")) for k in CURVE} for r in rows]
     return row
-
-
-# Per-epoch columns of metrics.csv that sweep.json keeps for each case.
-CURVE = (
-    "epoch", "env_steps", "updates", "wall_time", "test/is_success", "rollout/is_success",
-    "rollout/collided", "loss/critic", "loss/actor", "q/policy",
-)  # fmt: skip
 
 
 def _number(text: str):

@@ -168,7 +168,7 @@ def _invalid(error: ValueError, names) -> RunError:
     return RunError(text)
 
 
-def _reward_bounds(env: str, env_config) -> dict:
+def reward_bounds(env: str, env_config) -> dict:
     """DDPGConfig reward_min/reward_max from the env's one-step reward range."""
     if env == "point":
         return {"reward_min": -1.0, "reward_max": 0.0}  # PointReach without action cost
@@ -220,7 +220,7 @@ def build_spec(options: Mapping[str, Any], base: RunSpec | None = None) -> RunSp
         if base is not None:
             ddpg = dataclasses.replace(base.ddpg, **ddpg_options)
         else:
-            ddpg = preset(preset_name, **{**_reward_bounds(env_name, env_config), **ddpg_options})
+            ddpg = preset(preset_name, **{**reward_bounds(env_name, env_config), **ddpg_options})
         ddpg.discount(env_dict["episode_length"])
         ddpg.capacity_episodes(env_dict["episode_length"])
     except ValueError as e:
