@@ -1,7 +1,7 @@
 """What a run will cost before it starts: wall time on CPU, and device memory.
 
-* CPU time: MJX on a CPU runs a few env steps per second (DESIGN.md §4), so a
-  Fetch run sized for a GPU would take years there; :func:`estimate_cpu_seconds`
+* CPU time: MJX on a CPU runs a few hundred env steps per second, so a
+  Fetch run sized for a GPU would take days there; :func:`estimate_cpu_seconds`
   says how long, for train.py to refuse it and run a small one.
 * Memory: :func:`estimate_memory` sizes the replay buffer, the learner state
   and the rollouts from shapes alone (nothing is allocated), to compare with
@@ -26,9 +26,10 @@ import numpy as np
 from ddpg_jax import replay as replay_lib
 from ddpg_jax.config import DDPGConfig
 
-# MJX on a 2-core CPU (DESIGN.md §4, and measured here for the Fetch scene):
-# ~5 env steps per second, 25-60 s to compile each of the two jitted functions.
-CPU_ENV_STEPS_PER_S = 5.0
+# MJX on a 2-core CPU, measured here for the Fetch scene with XLA's CPU
+# fusion emitters off (mjx_fetch/xla_cpu.py; with them on it was ~5):
+# ~400 env steps per second, 25-60 s to compile each of the two jitted functions.
+CPU_ENV_STEPS_PER_S = 400.0
 CPU_COMPILE_SECONDS = 45.0
 # Share of the free memory a run may plan to use (XLA needs room of its own).
 MEMORY_HEADROOM = 0.9

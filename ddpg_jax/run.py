@@ -63,7 +63,7 @@ RUN_MARKERS = ("config.json", "metrics.csv", "checkpoints", "tb")
 DEFAULT_JAX_CACHE = "~/.cache/mjx_fetch_her/jax"
 
 # Without an accelerator, a Fetch run estimated longer than this (MJX on CPU
-# runs ~5 env steps/s) is replaced by a small one that finishes in a few
+# runs ~400 env steps/s) is replaced by a small one that finishes in a few
 # minutes (the compiles dominate): it checks the whole pipeline, learns nothing.
 SLOW_CPU_SECONDS = 15 * 60
 SMALL_CPU_ENV = {"episode_length": 10}

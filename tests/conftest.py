@@ -10,6 +10,8 @@ import os
 import jax
 import pytest
 
+import mjx_fetch  # noqa: F401  (first: its import sets XLA's CPU flags, mjx_fetch/xla_cpu.py)
+
 os.environ.setdefault("MUJOCO_GL", "disable")
 # Reuses compiled executables across sessions on the same machine.
 jax.config.update(

@@ -189,8 +189,9 @@ def two_devices():
     env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2")
     env.update(JAX_PLATFORMS="cpu", MUJOCO_GL="disable")
     start = time.perf_counter()
+    # The timeout only catches a hang: alone this takes ~65 s, beside the other worker 2x that.
     proc = subprocess.run(
-        [sys.executable, __file__], capture_output=True, text=True, env=env, timeout=120
+        [sys.executable, __file__], capture_output=True, text=True, env=env, timeout=600
     )
     assert proc.returncode == 0, proc.stderr[-4000:]
     result = json.loads(proc.stdout.strip().splitlines()[-1])
