@@ -53,14 +53,23 @@ def s2():
 
 
 # The files that compile the most, in the order they should start: with two
-# workers and whole files per worker (--dist loadfile), starting them first
-# keeps one long file from running alone at the end.
+# workers and whole groups of files per worker (--dist loadgroup, one group
+# per file unless SAME_WORKER says otherwise), starting them first keeps one
+# long file from running alone at the end.
 SLOWEST_FIRST = ("test_env.py", "test_train_cli.py", "test_eval_video.py", "test_ddpg_parallel.py")
+# Files that share a worker with another file, to reuse its compiled fixtures:
+# the parity replay steps the same s1 functions as test_env.py (~90 s of compile).
+SAME_WORKER = {"test_parity.py": "test_env.py"}
 
 
 def pytest_collection_modifyitems(config, items):
+    def group(item):
+        return SAME_WORKER.get(item.path.name, item.path.name)
+
     def rank(item):
-        name = item.path.name
+        name = group(item)
         return SLOWEST_FIRST.index(name) if name in SLOWEST_FIRST else len(SLOWEST_FIRST)
 
+    for item in items:
+        item.add_marker(pytest.mark.xdist_group(group(item)))
     items.sort(key=rank)  # stable: each file keeps its own order
