@@ -1,11 +1,8 @@
 """DDPG + HER on device, in JAX: pure functions and one explicit TrainState."""
 
-from mjx_fetch import xla_cpu
-
-xla_cpu.configure()  # before any JAX backend exists; see mjx_fetch/xla_cpu.py
-
-from ddpg_jax.config import DDPGConfig, default_config, paper_config, preset  # noqa: E402
-from ddpg_jax.training import (  # noqa: E402
+import mjx_fetch  # noqa: F401  (first: its import sets XLA's CPU flags, mjx_fetch/xla_cpu.py)
+from ddpg_jax.config import DDPGConfig, default_config, paper_config, preset
+from ddpg_jax.training import (
     TrainState,
     env_steps,
     init_train_state,

@@ -82,9 +82,10 @@ class State:
     """One environment's state. All leaves are arrays (vmappable).
 
     data: the mjx.Data (after reset: positions only, see _positions).
-    obs: {"observation": (obs_dim,), "achieved_goal": (3,), "desired_goal": (3,)}. reward, done: float32 scalars (done = 1 from step T
-    on). metrics: float32 scalars (is_success, failed_to_reach, collided,
-    reached, distance, obstacle_distance, physics_unstable, nonfinite_action).
+    obs: {"observation": (obs_dim,), "achieved_goal": (3,), "desired_goal": (3,)}.
+    reward, done: float32 scalars (done = 1 from step T on).
+    metrics: float32 scalars (is_success, failed_to_reach, collided, reached,
+    distance, obstacle_distance, physics_unstable, nonfinite_action).
     info: {"step": int32, "obstacle": {"pos": (3,), "vel": (3,)},
     "reward_info": {"obstacle_distance", "joint_speed_sq"}}.
     """

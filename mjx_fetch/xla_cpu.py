@@ -14,8 +14,8 @@ on a flag it does not know: :func:`configure` therefore adds the flag only
 - when ``XLA_FLAGS`` does not already name it (the user's choice wins),
 - before any JAX backend exists (later it could not act).
 
-``mjx_fetch`` and ``ddpg_jax`` call it on import; ``MJX_FETCH_KEEP_XLA_FLAGS=1``
-leaves ``XLA_FLAGS`` alone.
+``mjx_fetch`` calls it on import (``ddpg_jax`` and the tests' conftest import
+``mjx_fetch`` first); ``MJX_FETCH_KEEP_XLA_FLAGS=1`` leaves ``XLA_FLAGS`` alone.
 """
 
 from __future__ import annotations
