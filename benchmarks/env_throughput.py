@@ -57,16 +57,20 @@ def best_time(fn, repeats: int) -> tuple[float, float]:
     return first, min(times)
 
 
-def measure_mjx(scenario: str, num_envs: int, steps: int, repeats: int, **env_overrides) -> dict:
+def measure_mjx(
+    scenario: str, num_envs: int, steps: int, repeats: int, xml_path=None, **env_overrides
+) -> dict:
     """Compile+run time of the first call, then the best of ``repeats`` calls;
-    ``env_overrides`` are further EnvConfig fields (physics variants)."""
+    ``env_overrides`` are further EnvConfig fields (physics variants), ``xml_path``
+    another scene file (None: the project's)."""
     config = EnvConfig(scenario=scenario, episode_length=steps, **env_overrides)
-    env = FetchPickAndPlace(config)
+    env = FetchPickAndPlace(config, xml_path=xml_path)
     rollout = make_random_rollout(env, num_envs, steps)
     first, best = best_time(lambda i: rollout(jax.random.PRNGKey(i)), repeats)
     return {
         "backend": "mjx",
         "scenario": scenario,
+        "xml": None if xml_path is None else str(xml_path),
         "num_envs": num_envs,
         "steps": steps,
         "substeps": env.n_substeps,
@@ -115,6 +119,7 @@ def main(argv=None):
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--reference-seconds", type=float, default=10.0, help="0 skips the reference")
     p.add_argument("--reference-workers", type=int, default=os.cpu_count())
+    p.add_argument("--xml", help="another scene file to time (default: the project's)")
     p.add_argument("--out", help="write all rows as JSON here")
     args = p.parse_args(argv)
     if any(n < 1 for n in args.envs) or args.steps < 1 or args.repeats < 1:
@@ -128,7 +133,7 @@ def main(argv=None):
     print(f"jax {jax.__version__} on {jax.devices()[0].device_kind}", flush=True)
     for scenario in args.scenarios:
         for n in args.envs:
-            rows.append(measure_mjx(scenario, n, args.steps, args.repeats))
+            rows.append(measure_mjx(scenario, n, args.steps, args.repeats, xml_path=args.xml))
             print(rows[-1], flush=True)
     if args.out:
         with open(args.out, "w") as f:

@@ -19,7 +19,15 @@
         palm, fingers      2        1         block, table, obstacle
         arm capsules       4        0         obstacle
         obstacle           8        7         block, gripper, arm
-    Contact parameters are then mixed from the geoms as in the reference.
+    Contact parameters are then mixed from the geoms as in the reference,
+    except for two geoms with priority="1", whose own parameters set those of
+    their contacts (benchmarks/RESULTS.md, "Step cost"):
+        obstacle   condim 1: frictionless, one constraint row per contact
+                   instead of four (a touch of the robot fails the episode
+                   anyway; the block is only pushed);
+        table      condim 3: the gripper's contacts with it lose the torsional
+                   friction (condim 4) that only the grasp needs; block-table
+                   contacts keep their parameters.
     (Explicit <pair>s would be finer, but mujoco-mjx 3.3.7 calls jnp.clip with
     a_min= for them, which jax >= 0.10 rejects.)
   * The obstacle (scenario S2) is a mocap body: the env sets its position each
@@ -163,7 +171,7 @@
 
     <body name="table" pos="1.3 0.75 0.2">
       <geom name="table" type="box" size="0.25 0.35 0.2" mass="2000" material="table_mat" contype="1"
-            conaffinity="0"/>
+            conaffinity="0" condim="3" priority="1"/>
     </body>
 
     <body name="object0" pos="1.25 0.53 0.425">
@@ -182,7 +190,7 @@
     </body>
     <body name="obstacle" mocap="true" pos="1.3 0.75 -1">
       <geom name="obstacle" type="sphere" size="0.03" material="obstacle_mat" contype="8"
-            conaffinity="7"/>
+            conaffinity="7" condim="1" priority="1"/>
     </body>
   </worldbody>
 
