@@ -1,18 +1,28 @@
-"""XLA's CPU fusion emitters make MJX's kinematics ~25x slower; this turns them off.
+"""XLA CPU flags that MJX needs on this project's jaxlib: speed and a hang.
 
 Measured on the project's 2-core CPU machine (jaxlib 0.10.2, mujoco-mjx
-3.3.7): ``mjx.kinematics`` of the Fetch scene takes 23 ms per call with
-XLA's (default) MLIR fusion emitters and 0.9 ms without; a vmapped env step
-of 8 envs 4.0 s against 22 ms, and the step compiles in 35 s instead of
-60 s. The GPU backend is not affected (the flag is read by the CPU backend
-only), so setting it costs nothing where a GPU computes.
+3.3.7; benchmarks/RESULTS.md):
+
+- ``--xla_cpu_use_fusion_emitters=false``: with XLA's (default) MLIR fusion
+  emitters ``mjx.kinematics`` of the Fetch scene takes 23 ms per call, without
+  them 0.9 ms; a vmapped env step of 8 envs 4.0 s against 22 ms, and the step
+  compiles in 35 s instead of 60 s.
+- ``--xla_cpu_enable_concurrency_optimized_scheduler=false``: with XLA's
+  (default) concurrency-optimised scheduler, a jitted reset + step of 256 or
+  more envs never returns: every XLA worker thread waits and the caller waits
+  on the result (a deadlock; 128 and 192 envs finish). With the scheduler off
+  they run.
+
+The GPU backend does not read either flag, so setting them costs nothing
+where a GPU computes.
 
 XLA reads ``XLA_FLAGS`` once, when JAX creates its first backend, and aborts
-on a flag it does not know: :func:`configure` therefore adds the flag only
+on a flag it does not know: :func:`configure` therefore adds the flags only
 
-- to a jaxlib whose version it was tested with (``TESTED_JAXLIB``),
-- when ``XLA_FLAGS`` does not already name it (the user's choice wins),
-- before any JAX backend exists (later it could not act).
+- to a jaxlib whose version they were tested with (``TESTED_JAXLIB``),
+- each one only when ``XLA_FLAGS`` does not already name it (the user's
+  choice wins),
+- before any JAX backend exists (later they could not act).
 
 ``mjx_fetch`` calls it on import (``ddpg_jax`` and the tests' conftest import
 ``mjx_fetch`` first); ``MJX_FETCH_KEEP_XLA_FLAGS=1`` leaves ``XLA_FLAGS`` alone.
@@ -23,9 +33,11 @@ from __future__ import annotations
 import importlib.metadata
 import os
 
-FLAG_NAME = "xla_cpu_use_fusion_emitters"
-FLAG = f"--{FLAG_NAME}=false"
-TESTED_JAXLIB = ("0.10.",)  # jaxlib versions known to accept the flag
+FLAGS = {  # name -> value
+    "xla_cpu_use_fusion_emitters": "false",  # 25x faster MJX kinematics
+    "xla_cpu_enable_concurrency_optimized_scheduler": "false",  # hangs from 256 envs
+}
+TESTED_JAXLIB = ("0.10.",)  # jaxlib versions known to accept the flags
 
 
 def _backends_exist() -> bool:
@@ -36,16 +48,18 @@ def _backends_exist() -> bool:
     return bool(getattr(xla_bridge, "_backends", None))
 
 
-def configure(environ=os.environ) -> bool:
-    """Append FLAG to ``environ["XLA_FLAGS"]`` where it is safe and can act; True if it did."""
+def configure(environ=os.environ) -> list[str]:
+    """Append the FLAGS that ``environ["XLA_FLAGS"]`` lacks, where safe; the flags added."""
     flags = environ.get("XLA_FLAGS", "")
-    if environ.get("MJX_FETCH_KEEP_XLA_FLAGS") or FLAG_NAME in flags:
-        return False
+    if environ.get("MJX_FETCH_KEEP_XLA_FLAGS"):
+        return []
     try:
         version = importlib.metadata.version("jaxlib")
     except importlib.metadata.PackageNotFoundError:
-        return False
+        return []
     if not version.startswith(TESTED_JAXLIB) or _backends_exist():
-        return False
-    environ["XLA_FLAGS"] = f"{flags} {FLAG}".strip()
-    return True
+        return []
+    added = [f"--{name}={value}" for name, value in FLAGS.items() if name not in flags]
+    if added:
+        environ["XLA_FLAGS"] = " ".join([flags, *added]).strip()
+    return added
