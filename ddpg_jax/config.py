@@ -6,21 +6,25 @@ Two presets:
   (DESIGN.md §2), i.e. openai/baselines HER run by one MPI worker with two
   parallel envs.
 * :func:`default_config`: a starting point for thousands of envs on one GPU
-  (DESIGN.md §5). A cycle of 4096 envs × 100 steps yields 409,600 transitions,
-  two hundred times what 19 baselines workers collect per cycle, so the learner
-  takes larger batches (16384: large critic batches keep updates stable and
-  cost little on the GPU, ~0.7 ms per update at this size on one H100) and
-  many more updates per cycle: 1000, about 40 replays of each new transition,
-  ≈0.7 s beside ≈3.8 s of physics. On one H100 (benchmarks/RESULTS.md, S1
-  sparse) test success tracked the number of updates, not of env steps: 4096
-  envs with 1000 updates per cycle and 1024 envs with 500 crossed 50% at 20k
-  and 22.5k updates, after 8.2M and 4.6M env steps. The rest: the baselines
+  (DESIGN.md §5), the fastest to S1 sparse success measured so far on one
+  H100 (benchmarks/RESULTS.md, benchmarks/NOTES.md v3): 2048 envs, and 2000
+  updates of batch 16384 per cycle, reached 95% test success in 244 s
+  (compile included) and 99.3% on 10^5 episodes after 7 epochs. A cycle of
+  2048 envs × 100 steps yields 204,800 transitions, a hundred times what 19
+  baselines workers collect per cycle, so the learner takes large batches
+  (large critic batches keep updates stable and cost little on the GPU, ~0.7
+  ms per update at this size on one H100) and many updates per cycle: each
+  new transition is replayed ~160 times. On that GPU success tracked the
+  number of updates, not of env steps (4096 envs with 1000 updates per cycle
+  and 1024 envs with 500 crossed 50% at 20k and 22.5k updates, after 8.2M
+  and 4.6M env steps), so halving the envs of the first runs to double the
+  updates per second of wall clock paid off. The rest: the baselines
   learning rate 1e-3 (large batches have little gradient noise, so the
   paper's 1e-4 would only slow learning), a polyak step every 40 updates (the
   baselines rate of target updates per gradient step), 5 cycles per epoch
-  (a test evaluation every ~25 s) and a buffer of 2e7 transitions (≈49 cycles,
-  ≈2.8 GB at Fetch sizes; 1e6 would hold only 2.4 cycles and make the learner
-  almost on-policy).
+  (a test evaluation every ~25 s) and a buffer of 2e7 transitions (≈98
+  cycles, ≈2.8 GB at Fetch sizes; 1e6 would hold only 5 cycles and make the
+  learner almost on-policy).
 """
 
 from __future__ import annotations
@@ -252,9 +256,9 @@ def default_config(**overrides) -> DDPGConfig:
         target_update_every=40,
         gamma=None,
         n_cycles=5,
-        num_envs=4096,
+        num_envs=2048,
         rollouts_per_cycle=1,
-        n_batches=1000,
+        n_batches=2000,
         batch_size=16384,
         n_test_rollouts=1024,
         random_eps=0.3,

@@ -25,6 +25,7 @@ import pytest
 from ddpg_jax import resources
 from ddpg_jax import run as run_lib
 from ddpg_jax.checkpoint import Checkpointer
+from ddpg_jax.config import default_config
 from ddpg_jax.run_logging import TIMING_COLUMNS, read_metrics_csv
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -363,9 +364,10 @@ def test_cpu_without_accelerator_runs_a_small_fetch_config_unless_allowed(tmp_pa
     assert resources.estimate_cpu_seconds(spec) < 5 * 60
 
     slow = run_lib.plan_run({**options, "allow_slow_cpu": True}, backend="cpu")
-    assert slow.spec.ddpg.num_envs == 4096 and "Running a small" not in slow.notice
+    default_envs = default_config().num_envs
+    assert slow.spec.ddpg.num_envs == default_envs and "Running a small" not in slow.notice
     gpu = run_lib.plan_run(options, backend="gpu")
-    assert gpu.notice is None and gpu.spec.ddpg.num_envs == 4096
+    assert gpu.notice is None and gpu.spec.ddpg.num_envs == default_envs
     assert not (tmp_path / "r").exists()
 
 
