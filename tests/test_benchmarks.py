@@ -93,3 +93,27 @@ def test_sweep_runs_train_py_and_keeps_going_past_a_bad_case(tmp_path):
     assert "failed (exit 2)" in (out / "sweep.md").read_text()
     with pytest.raises(SystemExit):  # the same names again: refused, nothing overwritten
         sweep.main(["--out-dir", str(out), "--case", "bad", "--batch-size 0"])
+
+
+def test_policy_physics_rejects_bad_input_in_one_line(tmp_path, capsys):
+    from benchmarks import policy_physics
+
+    for argv in (
+        ["--run", str(tmp_path), "--episodes", "0"],
+        ["--run", str(tmp_path), "--timesteps", "-0.01"],
+        ["--run", str(tmp_path / "missing")],
+        ["--run", str(tmp_path)],  # a directory without a run
+    ):
+        with pytest.raises(SystemExit) as exit_info:
+            policy_physics.main(argv)
+        assert exit_info.value.code == 2
+        err = capsys.readouterr().err.strip().splitlines()[-1]
+        assert "error:" in err, err
+    assert "no such run directory" in _last_error(capsys, policy_physics, tmp_path / "missing")
+    assert "holds no run" in _last_error(capsys, policy_physics, tmp_path)
+
+
+def _last_error(capsys, module, run_dir) -> str:
+    with pytest.raises(SystemExit):
+        module.main(["--run", str(run_dir)])
+    return capsys.readouterr().err.strip().splitlines()[-1]
