@@ -257,3 +257,23 @@ def test_checkpoint_of_another_observation_size_fails_cleanly(run_dir, tmp_path)
         config["env_sizes"][name] = 3
     (other / "config.json").write_text(json.dumps(config))
     _fails(["--run", other, "--episodes", 10], "cannot restore the checkpoint")
+
+
+def test_the_committed_trained_run_loads_as_the_readme_uses_it():
+    """benchmarks/trained/s1-sparse-2048envs: its checkpoint restores into today's env.
+
+    A change of the observation layout, the networks or the checkpoint format
+    that breaks the README's evaluation commands fails here (no compile).
+    """
+    policy = run_lib.load_policy(ROOT / "benchmarks" / "trained" / "s1-sparse-2048envs")
+    assert policy.epoch == 7
+    assert (policy.spec.env_config["scenario"], policy.spec.env_config["reward"]) == (
+        "s1",
+        "sparse",
+    )
+    assert policy.spec.ddpg.num_envs == 2048 and policy.spec.ddpg.n_batches == 2000
+    mean = policy.normalizer.mean
+    assert mean["observation"].shape == (25,) and mean["goal"].shape == (3,)  # the S1 layout
+    std = np.asarray(policy.normalizer.std["observation"])
+    assert not np.allclose(std, 1.0) and not np.allclose(mean["observation"], 0.0)  # trained
+    assert all(np.isfinite(np.asarray(m)).all() for m in mean.values())
