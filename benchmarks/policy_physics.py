@@ -41,7 +41,7 @@ def main(argv=None):
             policy.spec, env_config={**policy.spec.env_config, "timestep": timestep}
         )
         variant = dataclasses.replace(policy, spec=spec, env=run_lib.make_env(spec))
-        r = evaluate_policy(variant, args.episodes, seed=args.seed, chunk=args.episodes)
+        r = evaluate_policy(variant, args.episodes, seed=args.seed)
         rows.append(
             {
                 "timestep": timestep,

@@ -95,25 +95,20 @@ def test_sweep_runs_train_py_and_keeps_going_past_a_bad_case(tmp_path):
         sweep.main(["--out-dir", str(out), "--case", "bad", "--batch-size 0"])
 
 
-def test_policy_physics_rejects_bad_input_in_one_line(tmp_path, capsys):
+@pytest.mark.parametrize(
+    "run_name, flags, message",
+    [
+        ("", ["--episodes", "0"], "must be positive"),
+        ("", ["--timesteps", "-0.01"], "must be positive"),
+        ("missing", [], "no such run directory"),
+        ("", [], "holds no run"),  # a directory without a run
+    ],
+)
+def test_policy_physics_rejects_bad_input_in_one_line(tmp_path, capsys, run_name, flags, message):
     from benchmarks import policy_physics
 
-    for argv in (
-        ["--run", str(tmp_path), "--episodes", "0"],
-        ["--run", str(tmp_path), "--timesteps", "-0.01"],
-        ["--run", str(tmp_path / "missing")],
-        ["--run", str(tmp_path)],  # a directory without a run
-    ):
-        with pytest.raises(SystemExit) as exit_info:
-            policy_physics.main(argv)
-        assert exit_info.value.code == 2
-        err = capsys.readouterr().err.strip().splitlines()[-1]
-        assert "error:" in err, err
-    assert "no such run directory" in _last_error(capsys, policy_physics, tmp_path / "missing")
-    assert "holds no run" in _last_error(capsys, policy_physics, tmp_path)
-
-
-def _last_error(capsys, module, run_dir) -> str:
-    with pytest.raises(SystemExit):
-        module.main(["--run", str(run_dir)])
-    return capsys.readouterr().err.strip().splitlines()[-1]
+    with pytest.raises(SystemExit) as exit_info:
+        policy_physics.main(["--run", str(tmp_path / run_name), *flags])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "error:" in err and message in err, err
