@@ -138,6 +138,8 @@ def _default_text(name: str) -> str:
     show = lambda v: " ".join(map(str, v)) if isinstance(v, tuple) else str(v)
     if default == paper:
         return f" [{show(default)}]"
+    if name == "n_batches":
+        return f" [default: {show(default)}, paper: 20 per episode of a cycle, 40 at 2 envs]"
     return f" [default: {show(default)}, paper: {show(paper)}]"
 
 
@@ -158,10 +160,15 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--preset",
         choices=("default", "paper"),
-        help="DDPG hyper-parameters: 'default' (thousands of GPU envs) or 'paper' (S2, 2 envs) [default]",
+        help="DDPG hyper-parameters: 'default' (thousands of GPU envs) or 'paper' (the "
+        "appendix's S2 set, 2 envs unless --num-envs says; its update-to-data ratio is kept) "
+        "[default]",
     )
     run.add_argument(
-        "--epochs", type=parse_int, help="total epochs of the run [default: 100, paper: 500]"
+        "--epochs",
+        type=parse_int,
+        help="total epochs of the run [default: 100; paper: those of the paper's 5e4 "
+        "episodes, 500 at 2 envs and 50 cycles]",
     )
     run.add_argument("--seed", type=parse_int, help="RNG seed [0]")
     run.add_argument(

@@ -219,8 +219,22 @@ def _finite(value) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
+# The paper's budget and update-to-data ratio (baselines HER, one worker with two
+# rollouts per cycle): 500 epochs × 50 cycles × 2 episodes, and 40 updates of
+# 256 per cycle of 2 episodes, i.e. 20 updates per episode collected.
+PAPER_EPISODES = 500 * 50 * 2
+PAPER_UPDATES_PER_EPISODE = 20
+
+
 def paper_config(**overrides) -> DDPGConfig:
-    """The paper's S2 hyper-parameters (DESIGN.md §2) on one worker with 2 envs."""
+    """The paper's S2 hyper-parameters (DESIGN.md §2); 2 envs unless ``num_envs`` says.
+
+    With more envs (or rollouts per cycle) and no ``n_batches`` given, the
+    updates per cycle grow with the episodes a cycle collects, so that the
+    paper's 20 updates of 256 per episode (40 per cycle of 2) hold at any
+    number of envs: ``n_batches = 20 · num_envs · rollouts_per_cycle``.
+    :func:`paper_epochs` gives the epochs of the paper's 5·10^6 env steps.
+    """
     values = dict(
         hidden_sizes=(256, 256, 256),
         actor_lr=1e-4,
@@ -242,7 +256,18 @@ def paper_config(**overrides) -> DDPGConfig:
         replay_k=4,
     )
     values.update(overrides)
+    if "n_batches" not in overrides:
+        episodes = values["num_envs"] * values["rollouts_per_cycle"]
+        values["n_batches"] = PAPER_UPDATES_PER_EPISODE * episodes
     return DDPGConfig(**values)
+
+
+def paper_epochs(config: DDPGConfig) -> int:
+    """Epochs of ``config`` that collect the paper's 5·10^4 episodes (rounded up).
+
+    500 at the paper's 2 envs and 50 cycles; e.g. 20 at 250 envs and 10 cycles.
+    """
+    return math.ceil(PAPER_EPISODES / (config.n_cycles * config.episodes_per_cycle))
 
 
 def default_config(**overrides) -> DDPGConfig:

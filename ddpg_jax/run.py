@@ -49,7 +49,7 @@ import jax.numpy as jnp
 from ddpg_jax import parallel, resources
 from ddpg_jax import replay as replay_lib
 from ddpg_jax.checkpoint import Checkpointer
-from ddpg_jax.config import DDPGConfig, preset
+from ddpg_jax.config import DDPGConfig, paper_epochs, preset
 from ddpg_jax.point_env import PointReach
 from ddpg_jax.run_logging import MetricsCSV, TensorBoardLog
 from ddpg_jax.training import TrainState, env_steps, init_train_state, make_evaluate
@@ -57,7 +57,7 @@ from ddpg_jax.training import make_train_epoch as _make_train_epoch
 
 ENV_NAMES = ("fetch", "point")
 PRESET_NAMES = ("default", "paper")
-DEFAULT_EPOCHS = {"default": 100, "paper": 500}  # the paper trains 500 epochs
+DEFAULT_EPOCHS = 100  # the default preset; the paper preset: its 5·10^6 env steps
 POINT_ENV_FIELDS = ("episode_length",)  # what the CLI may set on PointReach
 RUN_MARKERS = ("config.json", "metrics.csv", "checkpoints", "tb")
 DEFAULT_JAX_CACHE = "~/.cache/mjx_fetch_her/jax"
@@ -226,7 +226,12 @@ def build_spec(options: Mapping[str, Any], base: RunSpec | None = None) -> RunSp
     except ValueError as e:
         raise _invalid(e, DDPG_FIELDS) from None
 
-    epochs = options.get("epochs", base.epochs if base else DEFAULT_EPOCHS[preset_name])
+    if "epochs" in options:
+        epochs = options["epochs"]
+    elif base is not None:
+        epochs = base.epochs
+    else:
+        epochs = paper_epochs(ddpg) if preset_name == "paper" else DEFAULT_EPOCHS
     if not isinstance(epochs, int) or epochs < 1:
         raise RunError(f"--epochs must be a positive int, got {epochs!r}")
     seed = options.get("seed", base.seed if base else 0)

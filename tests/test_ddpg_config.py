@@ -4,7 +4,7 @@ import dataclasses
 
 import pytest
 
-from ddpg_jax.config import DDPGConfig, default_config, paper_config, preset
+from ddpg_jax.config import DDPGConfig, default_config, paper_config, paper_epochs, preset
 
 
 @pytest.mark.parametrize(
@@ -69,6 +69,21 @@ def test_paper_preset_matches_the_paper():
     assert config.target_update_every is None
 
 
+def test_paper_preset_keeps_its_update_to_data_ratio_and_budget_at_any_num_envs():
+    # 40 updates per cycle of 2 episodes, 500 epochs of 50 cycles: 5e4 episodes, 1e6 updates.
+    assert paper_epochs(paper_config()) == 500
+    for num_envs, rollouts, n_cycles in [(8, 1, 50), (250, 1, 10), (100, 2, 5)]:
+        config = paper_config(num_envs=num_envs, rollouts_per_cycle=rollouts, n_cycles=n_cycles)
+        episodes = num_envs * rollouts
+        assert config.n_batches == 20 * episodes
+        epochs = paper_epochs(config)
+        assert epochs * n_cycles * episodes == 50_000  # these sizes divide the budget
+        assert epochs * n_cycles * config.n_batches == 1_000_000
+    assert paper_epochs(paper_config(num_envs=256, n_cycles=10)) == 20  # 19.53, rounded up
+    # An explicit n_batches is kept.
+    assert paper_config(num_envs=8, n_batches=40).n_batches == 40
+
+
 def test_default_preset_is_valid_and_gpu_sized():
     config = default_config()
     assert config.num_envs >= 1024
@@ -81,7 +96,9 @@ def test_default_preset_is_valid_and_gpu_sized():
 def test_preset_by_name_with_overrides():
     config = preset("paper", num_envs=8, replay_strategy="none")
     assert config.num_envs == 8 and config.future_p == 0.0
-    assert config == dataclasses.replace(paper_config(), num_envs=8, replay_strategy="none")
+    assert config == dataclasses.replace(
+        paper_config(), num_envs=8, n_batches=160, replay_strategy="none"
+    )
     with pytest.raises(ValueError, match="preset"):
         preset("fast")
 

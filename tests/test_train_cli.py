@@ -433,3 +433,15 @@ def test_bad_time_limit_fails_cleanly(tmp_path, jax_cache, value):
     code, _, err = cli(*POINT, "--time-limit", value, "--run-dir", tmp_path / "r", cache=jax_cache)
     assert code == 2 and err.startswith("error:") and err.count("\n") == 1, err
     assert not (tmp_path / "r").exists()
+
+
+def test_paper_preset_runs_the_papers_budget_at_the_requested_num_envs(tmp_path):
+    def spec(**options):
+        return run_lib.plan_run({**options, "run_dir": str(tmp_path / "r")}, backend="gpu").spec
+
+    two = spec(preset="paper")
+    assert (two.ddpg.num_envs, two.ddpg.n_batches, two.epochs) == (2, 40, 500)
+    many = spec(preset="paper", num_envs=250, n_cycles=10)
+    assert (many.ddpg.n_batches, many.epochs) == (5000, 20)  # 1e6 updates, 5e6 env steps
+    assert spec(preset="paper", num_envs=250, n_cycles=10, epochs=3).epochs == 3
+    assert spec(num_envs=250).epochs == 100  # the default preset is not scaled
