@@ -2,6 +2,7 @@
 
     python eval.py --run runs/s2-sparse-20261214-120000 --episodes 100000
     python eval.py --run RUN_A --run RUN_B --compare-paper
+    python eval.py --reuse --run S2_SEED0 --run S2_SEED1 --run S2_SEED2   # mean over seeds
     python eval.py --plot curves.png --run RUN_A --run RUN_B --x env_steps
     python eval.py --run RUN_DIR --video out.mp4 --video-episodes 4
     python eval.py --run S1_RUN_DIR --backend gymnasium --episodes 300
@@ -12,7 +13,10 @@ episodes, --chunk at a time (one compiled vmapped unroll per chunk; the chunk
 bounds device memory and does not change the numbers). It prints one Table I
 row per run (success, failed to reach, collision with 95% Wilson intervals,
 mean final distance, episodes/s) and writes eval.json and eval.md into each
-run directory. The logic is in ddpg_jax.evaluation and ddpg_jax.plots.
+run directory. Runs that differ only in their training seed get one more
+row: mean, standard deviation, min and max over the seeds; --reuse takes
+each run's eval.json (same checkpoint, episodes and seed) instead of
+evaluating again. The logic is in ddpg_jax.evaluation and ddpg_jax.plots.
 
 --video renders --video-episodes episodes of the deterministic policy (one
 jitted MJX unroll, then MuJoCo's renderer on the host, camera "workspace")
@@ -75,6 +79,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--chunk", type=parse_int, default=evaluation.DEFAULT_CHUNK,
                         help="episodes per compiled unroll; bounds device memory "
                         "(default: %(default)s)")  # fmt: skip
+    parser.add_argument("--reuse", action="store_true",
+                        help="take a run's eval.json instead of evaluating when it holds the same "
+                        "checkpoint, episodes and seed (e.g. to tabulate seeds evaluated apart)")  # fmt: skip
     parser.add_argument("--compare-paper", action="store_true",
                         help="print the paper's Table I row beside each run's")  # fmt: skip
     parser.add_argument("--plot", metavar="OUT_PNG",
@@ -160,13 +167,17 @@ def main(argv: list[str] | None = None) -> int:
         records = []
         for run_dir in args.run:
             record = evaluation.evaluate_run(
-                run_dir, episodes, seed=args.seed, chunk=args.chunk, progress=_progress()
-            )
-            print(
-                f"{run_dir}: epoch {record['checkpoint_epoch']}, {record['episodes']} episodes "
-                f"in {record['eval_seconds']:.1f} s (+{record['compile_seconds']:.1f} s compile); "
-                f"wrote eval.json, eval.md"
-            )
+                run_dir, episodes, seed=args.seed, chunk=args.chunk, progress=_progress(),
+                reuse=args.reuse,
+            )  # fmt: skip
+            if record.get("reused"):
+                print(f"{run_dir}: epoch {record['checkpoint_epoch']}, from its eval.json")
+            else:
+                print(
+                    f"{run_dir}: epoch {record['checkpoint_epoch']}, {record['episodes']} "
+                    f"episodes in {record['eval_seconds']:.1f} s "
+                    f"(+{record['compile_seconds']:.1f} s compile); wrote eval.json, eval.md"
+                )
             records.append(record)
     except (UsageError, run_lib.RunError) as e:
         print(f"error: {e}", file=sys.stderr)

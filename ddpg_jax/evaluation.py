@@ -14,11 +14,16 @@ on the chunking.
 Table I columns: success, failed to reach and collision (S2 only), which sum
 to 100 %; each with a 95 % Wilson score interval. Also the mean final
 block-target distance and episodes/s (compile time excluded).
+
+Runs of one configuration trained from different seeds (the same
+``config_digest``) get a summary row, :func:`seed_summaries`: mean, sample
+standard deviation, min and max of each column over the seeds.
 """
 
 from __future__ import annotations
 
 import datetime
+import hashlib
 import json
 import math
 import os
@@ -228,6 +233,31 @@ def paper_row(case: tuple[str, str] | None) -> dict | None:
     return {name: value for name, value in zip(COLUMNS, values, strict=True)}
 
 
+def config_digest(spec: run_lib.RunSpec) -> str:
+    """A short hash of a run's configuration, its seed (and epoch budget) left out.
+
+    Runs with the same digest differ only in their training seed.
+    """
+    values = spec.to_dict()
+    for key in ("seed", "epochs", "save_buffer"):
+        values.pop(key, None)
+    return hashlib.sha256(json.dumps(values, sort_keys=True).encode()).hexdigest()[:12]
+
+
+def matching_record(run_dir: str | Path, epoch: int, episodes: int, seed: int) -> dict | None:
+    """The run's eval.json if it holds this checkpoint epoch, episode count and seed."""
+    try:
+        record = json.loads((Path(run_dir) / "eval.json").read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(record, dict):
+        return None
+    wanted = {"checkpoint_epoch": epoch, "episodes": episodes, "seed": seed}
+    if any(record.get(k) != v for k, v in wanted.items()) or "success" not in record:
+        return None
+    return record
+
+
 def evaluate_run(
     run_dir: str | Path,
     episodes: int = DEFAULT_EPISODES,
@@ -236,10 +266,20 @@ def evaluate_run(
     chunk: int = DEFAULT_CHUNK,
     progress: Callable | None = None,
     write: bool = True,
+    reuse: bool = False,
 ) -> dict:
-    """Evaluates a run's last checkpoint; writes eval.json and eval.md into the run dir."""
+    """Evaluates a run's last checkpoint; writes eval.json and eval.md into the run dir.
+
+    ``reuse``: return the run's eval.json instead, marked ``"reused": True``,
+    when it holds the same checkpoint epoch, episode count and seed.
+    """
     check_counts(episodes, chunk)
     policy = run_lib.load_policy(run_dir)
+    identity = {"train_seed": policy.spec.seed, "config_digest": config_digest(policy.spec)}
+    if reuse:
+        stored = matching_record(policy.run_dir, policy.epoch, episodes, seed)
+        if stored is not None:
+            return {**stored, "run_dir": str(policy.run_dir), **identity, "reused": True}
     result = evaluate_policy(policy, episodes, seed=seed, chunk=chunk, progress=progress)
     case = case_of(policy.spec)
     record = {
@@ -250,6 +290,7 @@ def evaluate_run(
         "reward": case[1] if case else None,
         "checkpoint_epoch": policy.epoch,
         "env_steps": policy.meta.get("env_steps"),
+        **identity,
         **result,
         "paper": paper_row(case),
         "device": jax.devices()[0].device_kind,
@@ -293,7 +334,7 @@ HEADER = (
 
 
 def markdown_rows(record: dict, compare_paper: bool = False) -> list[list[str]]:
-    case = f"{record['scenario']} {record['reward']}" if record["scenario"] else record["env"]
+    case = _case_text(record)
     row = [
         Path(record["run_dir"]).name,
         case,
@@ -311,9 +352,77 @@ def markdown_rows(record: dict, compare_paper: bool = False) -> list[list[str]]:
     return rows
 
 
+def seed_summaries(records: Sequence[dict]) -> list[dict]:
+    """Mean, sample sd, min and max (percent) of each column over runs that differ only in seed.
+
+    Groups the records of distinct runs by (config_digest, episodes, eval
+    seed); a group with two or more training seeds gives one summary: ``{"case", "runs",
+    "train_seeds", "episodes", "n", column: {"mean", "sd", "min", "max"} or
+    None}``. Records without a digest (older eval.json files) are left out.
+    """
+    groups: dict[tuple, dict[str, dict]] = {}
+    for record in records:
+        if record.get("config_digest") is None:
+            continue
+        key = (record["config_digest"], record["episodes"], record["seed"])
+        groups.setdefault(key, {})[str(record["run_dir"])] = record
+    summaries = []
+    for (_, episodes, _), by_run in groups.items():
+        members = list(by_run.values())
+        if len({m.get("train_seed") for m in members}) < 2:
+            continue  # one run, or copies of one seed's run
+        first = members[0]
+        summary = {
+            "case": _case_text(first),
+            "runs": [Path(m["run_dir"]).name for m in members],
+            "train_seeds": [m.get("train_seed") for m in members],
+            "episodes": episodes,
+            "n": len(members),
+        }
+        for name in COLUMNS:
+            if first[name] is None:
+                summary[name] = None
+                continue
+            values = np.array([m[name]["percent"] for m in members], dtype=np.float64)
+            summary[name] = {
+                "mean": float(values.mean()),
+                "sd": float(values.std(ddof=1)),
+                "min": float(values.min()),
+                "max": float(values.max()),
+            }
+        summaries.append(summary)
+    return summaries
+
+
+def _case_text(record: dict) -> str:
+    return f"{record['scenario']} {record['reward']}" if record["scenario"] else record["env"]
+
+
+def _summary_cell(column: dict | None) -> str:
+    if column is None:
+        return "n/a"
+    return f"{column['mean']:.3f} ± {column['sd']:.3f} ({column['min']:.3f}-{column['max']:.3f})"
+
+
+def summary_row(summary: dict) -> list[str]:
+    seeds = ", ".join(str(s) for s in summary["train_seeds"])
+    return [
+        f"mean ± sd (min-max) of {summary['n']} runs (seeds {seeds})",
+        summary["case"],
+        "-",
+        f"{summary['episodes']} each",
+        *(_summary_cell(summary[name]) for name in COLUMNS),
+        "-",
+        "-",
+    ]
+
+
 def markdown_table(records: Sequence[dict], compare_paper: bool = False) -> str:
+    """Table I rows of ``records``, then one summary row per group of seeds."""
     lines = ["| " + " | ".join(HEADER) + " |", "|" + "---|" * len(HEADER)]
     for record in records:
         for row in markdown_rows(record, compare_paper):
             lines.append("| " + " | ".join(row) + " |")
+    for summary in seed_summaries(records):
+        lines.append("| " + " | ".join(summary_row(summary)) + " |")
     return "\n".join(lines)

@@ -138,23 +138,6 @@ def _check_stored_run(run_dir: Path) -> None:
     check_reference_compatible(spec)
 
 
-def _matching_mjx_record(run_dir, epoch: int, episodes: int, seed: int) -> dict | None:
-    """The run's eval.json if it holds this checkpoint, episode count and seed."""
-    import json
-
-    path = run_dir / "eval.json"
-    try:
-        record = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
-    if not isinstance(record, dict):
-        return None
-    wanted = {"checkpoint_epoch": epoch, "episodes": episodes, "seed": seed}
-    if any(record.get(k) != v for k, v in wanted.items()) or "success" not in record:
-        return None
-    return record
-
-
 def evaluate_run_reference(
     run_dir,
     episodes: int = DEFAULT_EPISODES,
@@ -181,7 +164,7 @@ def evaluate_run_reference(
     reference_result = evaluate_reference(policy, episodes, seed=seed, progress=progress)
     mjx_record, source = None, None
     if mjx:
-        mjx_record = _matching_mjx_record(policy.run_dir, policy.epoch, episodes, seed)
+        mjx_record = evaluation.matching_record(policy.run_dir, policy.epoch, episodes, seed)
         source = "eval.json"
         if mjx_record is None:
             mjx_record = evaluation.evaluate_run(

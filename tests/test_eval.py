@@ -139,6 +139,43 @@ def test_paper_rows_match_each_case():
     assert "50.000 [40.383, 59.617]" in table
 
 
+def _record(run, seed, success, digest="abc", collision=None, episodes=100):
+    fail = 100 - success - (collision or 0)
+    return {
+        "run_dir": f"runs/{run}", "scenario": "s2", "reward": "sparse", "env": "fetch",
+        "checkpoint_epoch": 5, "episodes": episodes, "seed": 0, "train_seed": seed,
+        "config_digest": digest, "mean_final_distance": 0.01, "episodes_per_s": 1.0,
+        "success": evaluation.proportion(success, 100),
+        "failed_to_reach": evaluation.proportion(fail, 100),
+        "collision": None if collision is None else evaluation.proportion(collision, 100),
+    }  # fmt: skip
+
+
+def test_seed_summaries_average_runs_that_differ_only_in_seed():
+    records = [
+        _record("a", 0, 90, collision=4),
+        _record("b", 1, 92, collision=2),
+        _record("c", 2, 94, collision=3),
+        _record("other-config", 3, 10, digest="xyz", collision=0),
+        _record("a", 0, 90, collision=4),  # the same run twice counts once
+        {**_record("old", 4, 50, collision=0), "config_digest": None},  # pre-digest eval.json
+        _record("fewer-episodes", 5, 50, episodes=10, collision=0),
+    ]
+    (summary,) = evaluation.seed_summaries(records)
+    assert summary["runs"] == ["a", "b", "c"] and summary["train_seeds"] == [0, 1, 2]
+    assert summary["n"] == 3 and summary["episodes"] == 100
+    assert summary["success"] == {"mean": 92.0, "sd": 2.0, "min": 90.0, "max": 94.0}
+    assert summary["collision"]["mean"] == pytest.approx(3.0)
+    assert summary["collision"]["sd"] == pytest.approx(1.0)
+    table = evaluation.markdown_table(records[:3])
+    assert "| mean ± sd (min-max) of 3 runs (seeds 0, 1, 2) | s2 sparse | - | 100 each |" in table
+    assert "92.000 ± 2.000 (90.000-94.000)" in table
+    # One seed's copies, or S1 records (no collision column), give no / an n/a column.
+    assert evaluation.seed_summaries([_record("a", 0, 90), _record("a2", 0, 91)]) == []
+    (s1,) = evaluation.seed_summaries([_record("a", 0, 90), _record("b", 1, 91)])
+    assert s1["collision"] is None and evaluation.summary_row(s1)[6] == "n/a"
+
+
 # ------------------------------------------------------------ a real run
 
 
@@ -186,6 +223,34 @@ def test_several_runs_give_one_table(run_dir, tmp_path):
     assert code == 0, err
     rows = [line for line in out.splitlines() if line.startswith("| ")]
     assert len(rows) == 3 and rows[1].startswith("| point-run") and rows[2].startswith("| copy")
+
+
+def test_runs_of_two_seeds_get_a_summary_row_and_reuse_reads_eval_json(run_dir, tmp_path):
+    other = tmp_path / "point-seed1"
+    cache = run_dir.parent / "jax_cache"
+    code, _, err = _capture(
+        train_cli.main, [*POINT, "--seed", 1, "--run-dir", other, "--jax-cache-dir", cache]
+    )
+    assert code == 0, err
+    code, out, err = evaluate("--run", run_dir, "--run", other, "--episodes", 30)
+    assert code == 0, err
+    summary = [line for line in out.splitlines() if line.startswith("| mean ± sd")]
+    assert len(summary) == 1 and "of 2 runs (seeds 0, 1) | point | - | 30 each |" in summary[0]
+    records = [json.loads((d / "eval.json").read_text()) for d in (run_dir, other)]
+    assert [r["train_seed"] for r in records] == [0, 1]
+    assert records[0]["config_digest"] == records[1]["config_digest"]
+
+    before = [snapshot(d) for d in (run_dir, other)]
+    code, again, err = evaluate("--reuse", "--run", run_dir, "--run", other, "--episodes", 30)
+    assert code == 0, err
+    assert (
+        again.count("from its eval.json") == 2 and [snapshot(d) for d in (run_dir, other)] == before
+    )
+    table = lambda text: [line for line in text.splitlines() if line.startswith("| ")]  # noqa: E731
+    assert table(again) == table(out)
+    # Another episode count does not match the stored evaluation: evaluated afresh.
+    code, fresh, err = evaluate("--reuse", "--run", other, "--episodes", 20)
+    assert code == 0 and "from its eval.json" not in fresh and "20 episodes in" in fresh
 
 
 def test_plot_writes_a_png(run_dir, tmp_path):
