@@ -3,10 +3,10 @@
 Two presets:
 
 * :func:`paper_config`: the hyper-parameters the paper lists for scenario S2
-  (DESIGN.md §2), i.e. openai/baselines HER run by one MPI worker with two
+  (the paper's appendix), i.e. openai/baselines HER run by one MPI worker with two
   parallel envs.
 * :func:`default_config`: a starting point for thousands of envs on one GPU
-  (DESIGN.md §5), the fastest to S1 sparse success measured so far on one
+  (README, Presets), the fastest to S1 sparse success measured so far on one
   H100 (benchmarks/RESULTS.md, benchmarks/NOTES.md v3): 2048 envs, and 2000
   updates of batch 16384 per cycle, reached 95% test success in 244 s
   (compile included) and 99.3% on 10^5 episodes after 7 epochs. A cycle of
@@ -227,7 +227,7 @@ PAPER_UPDATES_PER_EPISODE = 20
 
 
 def paper_config(**overrides) -> DDPGConfig:
-    """The paper's S2 hyper-parameters (DESIGN.md §2); 2 envs unless ``num_envs`` says.
+    """The paper's S2 hyper-parameters (its appendix); 2 envs unless ``num_envs`` says.
 
     With more envs (or rollouts per cycle) and no ``n_batches`` given, the
     updates per cycle grow with the episodes a cycle collects, so that the
