@@ -1,7 +1,8 @@
 """FetchPickAndPlace in MuJoCo MJX: pure, single-env ``reset`` and ``step``.
 
 Batch with ``jax.vmap(env.reset)`` / ``jax.vmap(env.step)``. The semantics are
-Gymnasium-Robotics' FetchPickAndPlace-v4 (gymnasium-robotics 1.4.2, envs/fetch/fetch_env.py): each action moves the
+Gymnasium-Robotics' FetchPickAndPlace-v4 (gymnasium-robotics 1.4.2,
+``envs/fetch/fetch_env.py``): each action moves the
 mocap welded to the gripper by 0.05 * a[:3] from the gripper's current pose
 and drives the fingers relative to their current opening; the obstacle of
 scenario S2 is a mocap body moved kinematically inside the step.
