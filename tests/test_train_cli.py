@@ -12,6 +12,7 @@ import contextlib
 import importlib.util
 import io
 import json
+import math
 import os
 import shutil
 import signal
@@ -414,6 +415,32 @@ def test_fetch_smoke_run_on_cpu_writes_logs_and_a_checkpoint(tmp_path, jax_cache
     code, _, err = cli("--resume", run_dir, "--scenario", "s2", cache=jax_cache)
     assert code == 2 and err.count("\n") == 1 and "scenario 's1' (stored) vs 's2'" in err, err
     assert snapshot(run_dir) == before
+
+
+@pytest.mark.slow
+def test_fetch_s2_dense_run_on_cpu_trains_with_the_obstacle_and_the_dense_reward(
+    tmp_path, jax_cache
+):
+    """The README's S2 / dense command trains end to end (a tiny configuration)."""
+    run_dir = tmp_path / "s2-dense"
+    code, out, err = cli(
+        "--scenario", "s2", "--reward", "dense", "--num-envs", 2, "--episode-length", 5,
+        "--epochs", 1, "--n-cycles", 1, "--n-batches", 2, "--batch-size", 8,
+        "--eval-episodes", 2, "--buffer-size", 1000, "--run-dir", run_dir,
+        cache=jax_cache,
+    )  # fmt: skip
+    assert code == 0, err
+    config = json.loads((run_dir / "config.json").read_text())
+    env = config["spec"]["env_config"]
+    assert (env["scenario"], env["reward"]) == ("s2", "dense")
+    assert config["env_sizes"]["observation_size"] == 25 + 9  # the S2 layout
+    # eq. 2 is unbounded below: the critic target is clipped above only.
+    ddpg = config["spec"]["ddpg"]
+    assert ddpg["reward_min"] is None and ddpg["reward_max"] == 0.0
+    (row,) = read_metrics_csv(run_dir / "metrics.csv")
+    assert float(row["rollout/return"]) < 0 and float(row["rollout/obstacle_distance"]) < 10.0
+    assert "test/collided" in row and math.isfinite(float(row["loss/critic"]))
+    assert checkpoint_epochs(run_dir) == [1]
 
 
 def test_time_limit_stops_after_an_epoch_and_resume_finishes(tmp_path, jax_cache):
