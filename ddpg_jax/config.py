@@ -247,7 +247,6 @@ def paper_config(**overrides) -> DDPGConfig:
         n_cycles=50,
         num_envs=2,
         rollouts_per_cycle=1,
-        n_batches=40,
         batch_size=256,
         n_test_rollouts=10,
         random_eps=0.3,
@@ -256,9 +255,10 @@ def paper_config(**overrides) -> DDPGConfig:
         replay_k=4,
     )
     values.update(overrides)
-    if "n_batches" not in overrides:
-        episodes = values["num_envs"] * values["rollouts_per_cycle"]
-        values["n_batches"] = PAPER_UPDATES_PER_EPISODE * episodes
+    # n_batches: 40 at the paper's 2 envs, unless given.
+    values.setdefault(
+        "n_batches", PAPER_UPDATES_PER_EPISODE * values["num_envs"] * values["rollouts_per_cycle"]
+    )
     return DDPGConfig(**values)
 
 
