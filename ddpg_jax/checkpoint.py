@@ -16,6 +16,7 @@ leaves the previous checkpoints intact.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 from collections.abc import Callable
 from pathlib import Path
@@ -104,16 +105,9 @@ class Checkpointer:
         self.close()
 
 
-def restore_state_read_only(
-    directory: str | Path, template: TrainState, epoch: int | None = None
-) -> tuple[TrainState, dict, int]:
-    """(state without replay, meta, epoch) of a checkpoint, opened read-only.
-
-    For evaluation: writes nothing under ``directory`` (no ``create``, no
-    cleanup of old steps) and never reads the replay buffer. ``template``'s
-    replay is ignored. Raises FileNotFoundError when there is no checkpoint.
-    """
-    directory = Path(directory).absolute()
+@contextlib.contextmanager
+def _read_only_manager(directory: Path):
+    """An orbax manager that writes nothing under ``directory`` (no create, no cleanup)."""
     if not directory.is_dir():
         raise FileNotFoundError(f"no checkpoint directory {directory}")
     options = ocp.CheckpointManagerOptions(
@@ -127,6 +121,32 @@ def restore_state_read_only(
     finally:
         absl_logger.setLevel(level)
     try:
+        yield manager
+    finally:
+        manager.close()
+
+
+def latest_epoch_read_only(directory: str | Path) -> int:
+    """The newest checkpoint's epoch; FileNotFoundError when there is none."""
+    directory = Path(directory).absolute()
+    with _read_only_manager(directory) as manager:
+        epoch = manager.latest_step()
+    if epoch is None:
+        raise FileNotFoundError(f"no checkpoint in {directory}")
+    return int(epoch)
+
+
+def restore_state_read_only(
+    directory: str | Path, template: TrainState, epoch: int | None = None
+) -> tuple[TrainState, dict, int]:
+    """(state without replay, meta, epoch) of a checkpoint, opened read-only.
+
+    For evaluation: writes nothing under ``directory`` (no ``create``, no
+    cleanup of old steps) and never reads the replay buffer. ``template``'s
+    replay is ignored. Raises FileNotFoundError when there is no checkpoint.
+    """
+    directory = Path(directory).absolute()
+    with _read_only_manager(directory) as manager:
         epoch = manager.latest_step() if epoch is None else epoch
         if epoch is None:
             raise FileNotFoundError(f"no checkpoint in {directory}")
@@ -135,6 +155,4 @@ def restore_state_read_only(
             "meta": ocp.args.JsonRestore(),
         }
         restored = manager.restore(epoch, args=ocp.args.Composite(**items))
-    finally:
-        manager.close()
     return restored["state"], dict(restored["meta"]), int(epoch)

@@ -274,12 +274,16 @@ def evaluate_run(
     when it holds the same checkpoint epoch, episode count and seed.
     """
     check_counts(episodes, chunk)
+    if reuse:  # decided from config.json and the checkpoint index: no env, no restore
+        run_dir = Path(run_dir)
+        _, spec = run_lib.read_run_spec(run_dir)
+        epoch = run_lib.latest_checkpoint_epoch(run_dir)
+        stored = matching_record(run_dir, epoch, episodes, seed)
+        if stored is not None:
+            identity = {"train_seed": spec.seed, "config_digest": config_digest(spec)}
+            return {**stored, "run_dir": str(run_dir), **identity, "reused": True}
     policy = run_lib.load_policy(run_dir)
     identity = {"train_seed": policy.spec.seed, "config_digest": config_digest(policy.spec)}
-    if reuse:
-        stored = matching_record(policy.run_dir, policy.epoch, episodes, seed)
-        if stored is not None:
-            return {**stored, "run_dir": str(policy.run_dir), **identity, "reused": True}
     result = evaluate_policy(policy, episodes, seed=seed, chunk=chunk, progress=progress)
     case = case_of(policy.spec)
     record = {

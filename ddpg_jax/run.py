@@ -917,6 +917,31 @@ class PolicyCheckpoint:
     meta: dict
 
 
+def read_run_spec(run_dir: Path) -> tuple[dict, RunSpec]:
+    """(config.json's dict, its RunSpec) of a run; RunError (one line) when there is none."""
+    if not run_dir.is_dir():
+        raise RunError(f"{run_dir}: no such run directory")
+    path = run_dir / "config.json"
+    if not path.is_file():
+        raise RunError(f"{run_dir} holds no run (no config.json)")
+    stored = read_run_config(run_dir)
+    try:
+        return stored, RunSpec.from_dict(stored["spec"])
+    except (KeyError, TypeError, ValueError) as e:
+        raise RunError(f"{path} does not describe a run: {type(e).__name__}: {e}") from None
+
+
+def latest_checkpoint_epoch(run_dir: str | Path) -> int:
+    """The epoch of a run's newest checkpoint, read without building its env."""
+    from ddpg_jax.checkpoint import latest_epoch_read_only
+
+    checkpoints = Path(run_dir) / "checkpoints"
+    try:
+        return latest_epoch_read_only(checkpoints)
+    except FileNotFoundError:
+        raise RunError(f"{run_dir} holds no checkpoint (nothing in {checkpoints})") from None
+
+
 def load_policy(run_dir: str | Path, epoch: int | None = None) -> PolicyCheckpoint:
     """Reads config.json, rebuilds the env and restores the actor + normaliser (read-only).
 
@@ -926,16 +951,7 @@ def load_policy(run_dir: str | Path, epoch: int | None = None) -> PolicyCheckpoi
     from ddpg_jax.checkpoint import restore_state_read_only
 
     run_dir = Path(run_dir)
-    if not run_dir.is_dir():
-        raise RunError(f"{run_dir}: no such run directory")
-    path = run_dir / "config.json"
-    if not path.is_file():
-        raise RunError(f"{run_dir} holds no run (no config.json)")
-    stored = read_run_config(run_dir)
-    try:
-        spec = RunSpec.from_dict(stored["spec"])
-    except (KeyError, TypeError, ValueError) as e:
-        raise RunError(f"{path} does not describe a run: {type(e).__name__}: {e}") from None
+    stored, spec = read_run_spec(run_dir)
     env = make_env(spec)
     _check_stored_sizes(stored, env, run_dir)
     init = functools.partial(init_train_state, env=env, config=spec.ddpg)

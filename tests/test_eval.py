@@ -225,7 +225,9 @@ def test_several_runs_give_one_table(run_dir, tmp_path):
     assert len(rows) == 3 and rows[1].startswith("| point-run") and rows[2].startswith("| copy")
 
 
-def test_runs_of_two_seeds_get_a_summary_row_and_reuse_reads_eval_json(run_dir, tmp_path):
+def test_runs_of_two_seeds_get_a_summary_row_and_reuse_reads_eval_json(
+    run_dir, tmp_path, monkeypatch
+):
     other = tmp_path / "point-seed1"
     cache = run_dir.parent / "jax_cache"
     code, _, err = _capture(
@@ -241,7 +243,9 @@ def test_runs_of_two_seeds_get_a_summary_row_and_reuse_reads_eval_json(run_dir, 
     assert records[0]["config_digest"] == records[1]["config_digest"]
 
     before = [snapshot(d) for d in (run_dir, other)]
-    code, again, err = evaluate("--reuse", "--run", run_dir, "--run", other, "--episodes", 30)
+    with monkeypatch.context() as patch:  # a reused evaluation neither builds an env nor restores
+        patch.setattr(run_lib, "load_policy", lambda *a, **k: pytest.fail("policy loaded"))
+        code, again, err = evaluate("--reuse", "--run", run_dir, "--run", other, "--episodes", 30)
     assert code == 0, err
     assert (
         again.count("from its eval.json") == 2 and [snapshot(d) for d in (run_dir, other)] == before
