@@ -31,6 +31,11 @@ VARIANTS = {
     "iter2/4": {"solver_iterations": 2, "solver_ls_iterations": 4},
     "dt0.01x4,iter2/4": {"timestep": 0.01, "solver_iterations": 2, "solver_ls_iterations": 4},
     "dt0.008x5": {"timestep": 0.008},
+    # Fewer Newton line-search steps or iterations: the solver is about half a
+    # substep (benchmarks/stage_cost.py).
+    "iter4/ls4": {"solver_ls_iterations": 4},
+    "iter3/ls6": {"solver_iterations": 3, "solver_ls_iterations": 6},
+    "dt0.008x5,iter4/ls4": {"timestep": 0.008, "solver_ls_iterations": 4},
 }
 
 

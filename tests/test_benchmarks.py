@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import sys
 
+import jax
 import pytest
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -112,3 +113,59 @@ def test_policy_physics_rejects_bad_input_in_one_line(tmp_path, capsys, run_name
     assert exit_info.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert "error:" in err and message in err, err
+
+
+SMALL_SCENE = """
+<mujoco>
+  <option timestep="0.005" iterations="4" ls_iterations="8" integrator="implicitfast"
+          cone="pyramidal" jacobian="dense"/>
+  <worldbody>
+    <geom type="plane" size="1 1 0.1"/>
+    <body pos="0 0 0.3">
+      <joint name="hinge" type="hinge" axis="0 1 0" damping="1"/>
+      <geom type="capsule" fromto="0 0 0 0.2 0 0" size="0.02"/>
+    </body>
+    <body pos="0.4 0 0.1">
+      <freejoint/>
+      <geom type="box" size="0.03 0.03 0.03" condim="4"/>
+    </body>
+  </worldbody>
+  <actuator><motor joint="hinge" gear="1"/></actuator>
+</mujoco>
+"""
+
+
+def test_stage_cost_stages_compose_to_one_mjx_step():
+    """The profiled stages are all of mjx.step, in its order: run one after the
+    other they give the substep that mjx.step gives (a small scene with the
+    Fetch scene's solver options: the pipeline, not the scene, is under test)."""
+    import mujoco
+    import numpy as np
+    from mujoco import mjx
+
+    from benchmarks.stage_cost import stages
+    from mjx_fetch import EnvConfig, FetchPickAndPlace
+
+    # The sensor stages that mjx.step also runs are empty in the Fetch scene.
+    assert FetchPickAndPlace(EnvConfig(scenario="s2")).mj_model.nsensor == 0
+    model = mujoco.MjModel.from_xml_string(SMALL_SCENE)
+    data = mujoco.MjData(model)
+    data.ctrl[:] = 0.5
+    mujoco.mj_step(model, data, nstep=40)  # the box falls onto the plane: contacts
+    m = mjx.put_model(model)
+    # Only the state is set: every derived field starts at zero, so a stage left
+    # out of stages() leaves its outputs at zero and the comparison fails.
+    d = mjx.make_data(m).replace(
+        qpos=data.qpos, qvel=data.qvel, ctrl=data.ctrl, qacc_warmstart=data.qacc_warmstart
+    )
+
+    def composed(d):
+        for fn in stages(m).values():
+            d = fn(d)
+        return d
+
+    a = jax.jit(composed)(d)
+    b = jax.jit(lambda d: mjx.step(m, d))(d)
+    assert int((a._impl.contact.dist < 0).sum()) > 0
+    for name in ("qpos", "qvel", "qacc", "qfrc_constraint"):
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-5, atol=1e-6)
