@@ -2,6 +2,7 @@
 
     python benchmarks/expert_rates.py --episodes 4096 --reference-episodes 300
     python benchmarks/expert_rates.py --timestep 0.008 --reference-episodes 0   # a physics variant
+    python benchmarks/expert_rates.py --variant iter3/ls6 --reference-episodes 0  # a named one
 
 MJX: one jitted, vmapped rollout of the expert per scenario. Reference:
 the same expert (closed loop on its own observations) on Gymnasium-Robotics
@@ -24,6 +25,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from mjx_fetch import EnvConfig, FetchPickAndPlace, expert_action  # noqa: E402
+from mjx_fetch.config import PHYSICS_VARIANTS as VARIANTS  # noqa: E402
 
 
 def make_expert_rollout(env: FetchPickAndPlace, num_envs: int):
@@ -113,14 +115,20 @@ def main(argv=None):
     p.add_argument(
         "--timestep", type=float, help="physics timestep override (s), as EnvConfig.timestep"
     )
+    p.add_argument(
+        "--variant",
+        choices=list(VARIANTS),
+        help="physics_variants.py's named physics settings (with --timestep: that timestep wins)",
+    )
     p.add_argument("--skip-s1", action="store_true")
     p.add_argument("--out")
     args = p.parse_args(argv)
+    physics = dict(VARIANTS[args.variant]) if args.variant else {}
+    if args.timestep is not None:
+        physics["timestep"] = args.timestep
     rows = []
     if not args.skip_s1:
-        rows.append(
-            mjx_rates(EnvConfig(scenario="s1", timestep=args.timestep), args.episodes, args.seed)
-        )
+        rows.append(mjx_rates(EnvConfig(scenario="s1", **physics), args.episodes, args.seed))
         print(rows[-1], flush=True)
     for z in args.obstacle_z or [EnvConfig.obstacle_z_range]:
         for radius in args.obstacle_radius:
@@ -128,7 +136,7 @@ def main(argv=None):
                 scenario="s2",
                 obstacle_z_range=tuple(z),
                 obstacle_radius=radius,
-                timestep=args.timestep,
+                **physics,
             )
             row = mjx_rates(cfg, args.episodes, args.seed)
             rows.append({**row, "obstacle_z": cfg.obstacle_z_range, "radius": radius})

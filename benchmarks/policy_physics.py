@@ -1,11 +1,14 @@
 """A trained policy on other physics settings: how much does its success depend on them?
 
 Evaluates a run's last checkpoint on the env it was trained on and on the
-same env with another physics timestep (substeps = control dt / timestep),
-the same fresh episodes for each.
+same env with other physics settings: other timesteps (substeps = control
+dt / timestep) or the named variants of physics_variants.py (timestep and
+solver iterations), the same fresh episodes for each.
 
     python benchmarks/policy_physics.py --run benchmarks/trained/s1-sparse-2048envs \
         --timesteps 0.005 0.008 --episodes 256
+    python benchmarks/policy_physics.py --run benchmarks/trained/s1-sparse-2048envs \
+        --variants xml iter3/ls6 --episodes 256
 """
 
 from __future__ import annotations
@@ -20,31 +23,39 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import mjx_fetch  # noqa: E402, F401  (XLA's CPU flags, before JAX starts)
 from ddpg_jax import run as run_lib  # noqa: E402
 from ddpg_jax.evaluation import evaluate_policy  # noqa: E402
+from mjx_fetch.config import PHYSICS_VARIANTS as VARIANTS  # noqa: E402
 
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--run", required=True, help="a run directory with a checkpoint")
-    p.add_argument("--timesteps", type=float, nargs="+", default=[0.005, 0.008])
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--timesteps", type=float, nargs="+")
+    which.add_argument(
+        "--variants", nargs="+", choices=list(VARIANTS), help="physics_variants.py's variants"
+    )
     p.add_argument("--episodes", type=int, default=256)
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args(argv)
-    if args.episodes < 1 or any(t <= 0 for t in args.timesteps):
+    if args.variants:
+        settings = [(name, VARIANTS[name]) for name in args.variants]
+    else:
+        settings = [(f"timestep {t}", {"timestep": t}) for t in args.timesteps or (0.005, 0.008)]
+    if args.episodes < 1 or any(o.get("timestep", 1.0) <= 0 for _, o in settings):
         p.error("--episodes and --timesteps must be positive")
     try:
         policy = run_lib.load_policy(args.run)
     except run_lib.RunError as e:
         p.error(str(e))
     rows = []
-    for timestep in args.timesteps:
-        spec = dataclasses.replace(
-            policy.spec, env_config={**policy.spec.env_config, "timestep": timestep}
-        )
+    for name, overrides in settings:
+        spec = dataclasses.replace(policy.spec, env_config={**policy.spec.env_config, **overrides})
         variant = dataclasses.replace(policy, spec=spec, env=run_lib.make_env(spec))
         r = evaluate_policy(variant, args.episodes, seed=args.seed)
         rows.append(
             {
-                "timestep": timestep,
+                "physics": name,
+                "overrides": overrides,
                 "substeps": variant.env.n_substeps,
                 "success_percent": r["success"]["percent"],
                 "success_ci95": r["success"]["ci95"],
@@ -55,13 +66,13 @@ def main(argv=None):
         )
         print(json.dumps(rows[-1]), flush=True)
     print(
-        "\n| timestep x substeps | episodes | success % [95% CI] | mean final distance (m) | unroll s |"
+        "\n| physics | substeps | episodes | success % [95% CI] | mean final distance (m) | unroll s |"
     )
     print("|---|---|---|---|---|")
     for r in rows:
         lo, hi = r["success_ci95"]
         print(
-            f"| {r['timestep']} x {r['substeps']} | {args.episodes} | {r['success_percent']:.1f} "
+            f"| {r['physics']} | {r['substeps']} | {args.episodes} | {r['success_percent']:.1f} "
             f"[{lo:.1f}, {hi:.1f}] | {r['mean_final_distance']:.4f} | {r['eval_seconds']} |"
         )
 

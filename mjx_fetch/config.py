@@ -141,3 +141,20 @@ def _interval(name, value):
     )
     if not ok:
         raise ValueError(f"{name} must be a (low, high) tuple with low <= high, got {value!r}")
+
+
+# Named physics settings (EnvConfig overrides) that the benchmarks compare for
+# speed, parity and the scripted expert's success. "xml" is the scene as
+# committed (timestep 0.005 x 8 substeps, Newton 4 iterations / 8 line-search).
+PHYSICS_VARIANTS: dict[str, dict] = {
+    "xml": {},
+    "dt0.01x4": {"timestep": 0.01},
+    "iter2/4": {"solver_iterations": 2, "solver_ls_iterations": 4},
+    "dt0.01x4,iter2/4": {"timestep": 0.01, "solver_iterations": 2, "solver_ls_iterations": 4},
+    "dt0.008x5": {"timestep": 0.008},
+    # Fewer Newton line-search steps or iterations: the solver is about half a
+    # substep (benchmarks/stage_cost.py).
+    "iter4/ls4": {"solver_ls_iterations": 4},
+    "iter3/ls6": {"solver_iterations": 3, "solver_ls_iterations": 6},
+    "dt0.008x5,iter4/ls4": {"timestep": 0.008, "solver_ls_iterations": 4},
+}
