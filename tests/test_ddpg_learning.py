@@ -42,10 +42,10 @@ class CountingPointReach(PointReach):
         return super().reset(key)
 
 
-def run(strategy: str, seed: int = 0) -> dict:
+def run(strategy: str, seed: int = 0, **overrides) -> dict:
     start = time.perf_counter()
     env = CountingPointReach()
-    config = dataclasses.replace(LEARN, replay_strategy=strategy)
+    config = dataclasses.replace(LEARN, replay_strategy=strategy, **overrides)
     state = init_train_state(jax.random.PRNGKey(seed), env, config)
     train_epoch = make_train_epoch(env, config)
     traces = [env.traces]
@@ -78,6 +78,11 @@ def no_her_run():
     return run("none")
 
 
+@pytest.fixture(scope="module")
+def bf16_run():
+    return run("future", compute_dtype="bfloat16")
+
+
 def test_her_reaches_90_percent_within_60_seconds(her_run):
     assert her_run["eval"]["is_success"] >= 0.9, her_run["eval"]
     assert her_run["seconds"] <= 60.0
@@ -87,6 +92,14 @@ def test_her_reaches_90_percent_within_60_seconds(her_run):
 def test_without_her_it_does_clearly_worse_in_the_same_budget(her_run, no_her_run):
     success = no_her_run["eval"]["is_success"]
     assert success <= 0.3 and success <= her_run["eval"]["is_success"] - 0.5
+
+
+def test_bfloat16_networks_learn_as_float32_ones(her_run, bf16_run):
+    """Mixed precision (bfloat16 matmuls, float32 parameters and losses) does not
+    hurt learning here: same budget, same seed, success within 5 points."""
+    assert bf16_run["config"].compute_dtype == "bfloat16"
+    success = bf16_run["eval"]["is_success"]
+    assert success >= 0.9 and abs(success - her_run["eval"]["is_success"]) <= 0.05, success
 
 
 def test_train_epoch_traces_once(her_run):
