@@ -1,7 +1,7 @@
 """What one control step costs, device-independently: contacts, constraint
 rows and XLA's cost analysis (flops, bytes) of the jitted, vmapped step.
 
-    python benchmarks/step_cost.py [--envs 4096]
+    python benchmarks/step_cost.py [--envs 4096] [--xml OTHER.xml]
 
 XLA counts a loop body once, so the flops and bytes are those of one physics
 substep plus the step's own work, per env. The contacts that MJX computes
@@ -42,13 +42,15 @@ def step_cost(env: FetchPickAndPlace, num_envs: int) -> dict:
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--envs", type=int, default=4096)
+    p.add_argument("--xml", help="another scene file (default: the project's)")
     args = p.parse_args(argv)
     print(
         "| scenario | contacts | constraint rows | flops / env / substep | bytes / env / substep |"
     )
     print("|---|---|---|---|---|")
     for scenario in ("s1", "s2"):
-        c = step_cost(FetchPickAndPlace(EnvConfig(scenario=scenario)), args.envs)
+        env = FetchPickAndPlace(EnvConfig(scenario=scenario), xml_path=args.xml)
+        c = step_cost(env, args.envs)
         print(
             f"| {scenario} | {c['contacts']} | {c['constraint_rows']} | "
             f"{c['flops_per_env']:,.0f} | {c['bytes_per_env']:,.0f} |",

@@ -279,6 +279,7 @@ def test_only_the_contacts_that_matter_are_computed(s1, s2):
     gripper = ("palm", "r_finger", "l_finger")
     s1_pairs = {frozenset(("object0", "table")), frozenset(("object0", "floor"))}
     s1_pairs |= {frozenset((g, other)) for g in gripper for other in ("object0", "table")}
+    s1_pairs -= {frozenset(("palm", "table"))}  # out of reach: excluded in the scene
     arm = ("shoulder_pan", "shoulder_lift", "upperarm_roll", "elbow_flex", "forearm_roll",
            "wrist_flex", "wrist_roll")  # fmt: skip
     obstacle_pairs = {frozenset(("obstacle", g)) for g in (*arm, *gripper, "object0")}

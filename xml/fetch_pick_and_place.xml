@@ -16,7 +16,8 @@
         floor             16        0         block (the gripper cannot reach it:
                                               its 12 box-plane contacts would only
                                               add solver rows)
-        palm, fingers      2        1         block, table, obstacle
+        palm, fingers      2        1         block, table, obstacle (palm-table
+                                              excluded: out of reach, see <contact>)
         arm capsules       4        0         obstacle
         obstacle           8        7         block, gripper, arm
     Contact parameters are then mixed from the geoms as in the reference,
@@ -193,6 +194,14 @@
             conaffinity="7" condim="1" priority="1"/>
     </body>
   </worldbody>
+
+  <contact>
+    <!-- The palm ends 7.85 cm above the fingertips and the weld keeps the
+         gripper pointing down: the palm cannot reach the table (it would take a
+         tilt of over 70 degrees), so MJX need not test that box-box pair every
+         substep (4 contacts, 16 constraint rows). -->
+    <exclude body1="gripper_link" body2="table"/>
+  </contact>
 
   <equality>
     <!-- relpose identity: the reference zeroes the weld offset (reset_mocap_welds). -->
