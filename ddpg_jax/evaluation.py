@@ -244,6 +244,11 @@ def config_digest(spec: run_lib.RunSpec) -> str:
     return hashlib.sha256(json.dumps(values, sort_keys=True).encode()).hexdigest()[:12]
 
 
+def _identity(spec: run_lib.RunSpec) -> dict:
+    """What tells a run's seed apart from its configuration (for :func:`seed_summaries`)."""
+    return {"train_seed": spec.seed, "config_digest": config_digest(spec)}
+
+
 def matching_record(run_dir: str | Path, epoch: int, episodes: int, seed: int) -> dict | None:
     """The run's eval.json if it holds this checkpoint epoch, episode count and seed."""
     try:
@@ -280,10 +285,8 @@ def evaluate_run(
         epoch = run_lib.latest_checkpoint_epoch(run_dir)
         stored = matching_record(run_dir, epoch, episodes, seed)
         if stored is not None:
-            identity = {"train_seed": spec.seed, "config_digest": config_digest(spec)}
-            return {**stored, "run_dir": str(run_dir), **identity, "reused": True}
+            return {**stored, "run_dir": str(run_dir), **_identity(spec), "reused": True}
     policy = run_lib.load_policy(run_dir)
-    identity = {"train_seed": policy.spec.seed, "config_digest": config_digest(policy.spec)}
     result = evaluate_policy(policy, episodes, seed=seed, chunk=chunk, progress=progress)
     case = case_of(policy.spec)
     record = {
@@ -294,7 +297,7 @@ def evaluate_run(
         "reward": case[1] if case else None,
         "checkpoint_epoch": policy.epoch,
         "env_steps": policy.meta.get("env_steps"),
-        **identity,
+        **_identity(policy.spec),
         **result,
         "paper": paper_row(case),
         "device": jax.devices()[0].device_kind,

@@ -164,13 +164,10 @@ def evaluate_run_reference(
     reference_result = evaluate_reference(policy, episodes, seed=seed, progress=progress)
     mjx_record, source = None, None
     if mjx:
-        mjx_record = evaluation.matching_record(policy.run_dir, policy.epoch, episodes, seed)
-        source = "eval.json"
-        if mjx_record is None:
-            mjx_record = evaluation.evaluate_run(
-                policy.run_dir, episodes, seed=seed, chunk=chunk, progress=progress
-            )
-            source = "evaluated"
+        mjx_record = evaluation.evaluate_run(
+            policy.run_dir, episodes, seed=seed, chunk=chunk, progress=progress, reuse=True
+        )
+        source = "eval.json" if mjx_record.get("reused") else "evaluated"
     mjx_part = None
     if mjx_record is not None:
         keys = ("success", "failed_to_reach", "episodes", "mean_final_distance", "seed")
