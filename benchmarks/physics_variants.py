@@ -49,13 +49,12 @@ def measure(
         jax.jit(jax.vmap(s1.reset_to)), jax.jit(jax.vmap(s1.step)), ref, jax.random.PRNGKey(0)
     )
     errors = parity_errors(ref, mjx_obs)
-    ok = errors["gripper_max"] < 0.01 and errors["block_held_max"] < 0.02
+    parity_ok = errors["gripper_max"] < 0.01 and errors["block_held_max"] < 0.02
     expert = None
     if expert_episodes > 0:
         expert = mjx_rates(EnvConfig(scenario="s1", **overrides), expert_episodes, seed=0)[
             "success"
         ]
-        ok = ok and expert >= EXPERT_SUCCESS_MIN
     return {
         "variant": name,
         "overrides": overrides,
@@ -64,7 +63,9 @@ def measure(
         "compile_s": speed["compile_s"],
         **errors,
         "expert_s1_success": expert,
-        "parity_ok": ok,
+        "parity_ok": parity_ok,
+        # the verdict: parity and, when measured, the expert's success
+        "ok": parity_ok and (expert is None or expert >= EXPERT_SUCCESS_MIN),
     }
 
 
@@ -103,7 +104,7 @@ def main(argv=None):
         print(
             f"| {r['variant']} | {r['substeps']} | {r['env_steps_per_s']:,.0f} | "
             f"{1000 * r['gripper_max']:.1f} | {1000 * r['block_held_max']:.1f} | {expert} | "
-            f"{'ok' if r['parity_ok'] else 'FAIL'} |"
+            f"{'ok' if r['ok'] else 'FAIL'} |"
         )
 
 

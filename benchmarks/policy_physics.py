@@ -41,7 +41,7 @@ def main(argv=None):
         settings = [(name, VARIANTS[name]) for name in args.variants]
     else:
         settings = [(f"timestep {t}", {"timestep": t}) for t in args.timesteps or (0.005, 0.008)]
-    if args.episodes < 1 or any(o.get("timestep", 1.0) <= 0 for _, o in settings):
+    if args.episodes < 1 or any(t <= 0 for t in args.timesteps or ()):
         p.error("--episodes and --timesteps must be positive")
     try:
         policy = run_lib.load_policy(args.run)

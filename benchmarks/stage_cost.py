@@ -27,6 +27,7 @@ import time
 
 import jax
 import jax.numpy as jnp
+from mujoco import mjx
 from mujoco.mjx._src import collision_driver, constraint, forward, smooth, solver
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -61,14 +62,15 @@ def stages(m) -> dict:
 
 
 def mid_episode_state(env: FetchPickAndPlace, num_envs: int, steps: int, seed: int = 0):
-    """A batch of env states after ``steps`` random control steps (contacts, motion)."""
+    """(states, compiled vmapped env.step): a batch after ``steps`` random control steps."""
     keys = jax.random.split(jax.random.PRNGKey(seed), num_envs + 1)
     state = jax.jit(jax.vmap(env.reset))(keys[1:])
-    step = jax.jit(jax.vmap(env.step))
+    action = jnp.zeros((num_envs, env.action_size), jnp.float32)
+    step = jax.jit(jax.vmap(env.step)).lower(state, action).compile()
     for k in jax.random.split(keys[0], steps):
         action = jax.random.uniform(k, (num_envs, env.action_size), minval=-1.0, maxval=1.0)
         state = step(state, action)
-    return state
+    return state, step
 
 
 def cost(compiled) -> tuple[float, float]:
@@ -89,27 +91,23 @@ def median_seconds(fn, args, repeats: int) -> float:
 
 def profile(env: FetchPickAndPlace, num_envs: int, *, timed: bool, repeats: int, warm_steps: int):
     """Rows of (name, flops/env, bytes/env, seconds or None) for each stage and the wholes."""
-    state = mid_episode_state(env, num_envs, warm_steps)
+    state, env_step = mid_episode_state(env, num_envs, warm_steps)
     m = env.mjx_model
-    from mujoco import mjx
-
     # Data as the solver sees it: positions, velocities and constraints of this state.
     data = jax.jit(jax.vmap(lambda d: mjx.forward(m, d)))(state.data)
-    action = jnp.zeros((num_envs, env.action_size), jnp.float32)
-    named = [(name, jax.vmap(fn), (data,)) for name, fn in stages(m).items()]
-    named.append(
-        ("mjx.step (one substep, all stages)", jax.vmap(lambda d: mjx.step(m, d)), (data,))
-    )
-    named.append(
-        (f"env.step ({env.n_substeps} substeps + obs)", jax.vmap(env.step), (state, action))
-    )
     rows = []
-    for name, fn, args in named:
-        compiled = jax.jit(fn).lower(*args).compile()
+
+    def add(name, compiled, args):
         flops, nbytes = cost(compiled)
         seconds = median_seconds(compiled, args, repeats) if timed else None
         rows.append((name, flops / num_envs, nbytes / num_envs, seconds))
         print(f"  {name}: done", file=sys.stderr, flush=True)
+
+    named = [*stages(m).items(), ("mjx.step (one substep, all stages)", lambda d: mjx.step(m, d))]
+    for name, fn in named:
+        add(name, jax.jit(jax.vmap(fn)).lower(data).compile(), (data,))
+    action = jnp.zeros((num_envs, env.action_size), jnp.float32)
+    add(f"env.step ({env.n_substeps} substeps + obs)", env_step, (state, action))
     return rows
 
 
