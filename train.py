@@ -93,6 +93,10 @@ ENV_HELP = {
     "timestep": (float | None, "physics timestep (s; 'none': the XML's)"),
     "solver_iterations": (int | None, "MJX solver iterations ('none': the XML's)"),
     "solver_ls_iterations": (int | None, "MJX line-search iterations ('none': the XML's)"),
+    "max_contact_points": (
+        int | None,
+        "contacts kept per condim group, the deepest ('none': all candidates)",
+    ),
 }
 ENV_CHOICES = {
     "action_mode": ("gripper", "fingers"),

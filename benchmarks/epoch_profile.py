@@ -113,7 +113,7 @@ def derive(
 
 
 def _physics_overrides(env_config: EnvConfig) -> dict:
-    names = ("timestep", "solver_iterations", "solver_ls_iterations")
+    names = ("timestep", "solver_iterations", "solver_ls_iterations", "max_contact_points")
     return {k: getattr(env_config, k) for k in names if getattr(env_config, k) is not None}
 
 

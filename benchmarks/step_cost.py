@@ -1,7 +1,7 @@
 """What one control step costs, device-independently: contacts, constraint
 rows and XLA's cost analysis (flops, bytes) of the jitted, vmapped step.
 
-    python benchmarks/step_cost.py [--envs 4096] [--xml OTHER.xml]
+    python benchmarks/step_cost.py [--envs 4096] [--xml OTHER.xml] [--variant contacts12]
 
 XLA counts a loop body once, so the flops and bytes are those of one physics
 substep plus the step's own work, per env. The contacts that MJX computes
@@ -21,6 +21,7 @@ from mujoco import mjx
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from mjx_fetch import EnvConfig, FetchPickAndPlace  # noqa: E402
+from mjx_fetch.config import PHYSICS_VARIANTS  # noqa: E402
 
 
 def step_cost(env: FetchPickAndPlace, num_envs: int) -> dict:
@@ -43,13 +44,20 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--envs", type=int, default=4096)
     p.add_argument("--xml", help="another scene file (default: the project's)")
+    p.add_argument(
+        "--variant",
+        choices=list(PHYSICS_VARIANTS),
+        default="xml",
+        help="a named physics variant (mjx_fetch/config.py) [xml]",
+    )
     args = p.parse_args(argv)
+    overrides = PHYSICS_VARIANTS[args.variant]
     print(
         "| scenario | contacts | constraint rows | flops / env / substep | bytes / env / substep |"
     )
     print("|---|---|---|---|---|")
     for scenario in ("s1", "s2"):
-        env = FetchPickAndPlace(EnvConfig(scenario=scenario), xml_path=args.xml)
+        env = FetchPickAndPlace(EnvConfig(scenario=scenario, **overrides), xml_path=args.xml)
         c = step_cost(env, args.envs)
         print(
             f"| {scenario} | {c['contacts']} | {c['constraint_rows']} | "

@@ -58,6 +58,9 @@ class EnvConfig:
     timestep: float | None = None
     solver_iterations: int | None = None
     solver_ls_iterations: int | None = None
+    # MJX keeps at most this many contacts per condim group (the deepest),
+    # so the solver sees fewer rows; None keeps every candidate contact.
+    max_contact_points: int | None = None
 
     def __post_init__(self):
         _choice("scenario", self.scenario, SCENARIOS)
@@ -101,7 +104,7 @@ class EnvConfig:
                 )
         if self.obstacle_radius is not None:
             _positive("obstacle_radius", self.obstacle_radius)
-        for name in ("solver_iterations", "solver_ls_iterations"):
+        for name in ("solver_iterations", "solver_ls_iterations", "max_contact_points"):
             value = getattr(self, name)
             if value is not None and (not isinstance(value, int) or value < 1):
                 raise ValueError(f"{name} must be a positive int or None, got {value!r}")
@@ -157,4 +160,10 @@ PHYSICS_VARIANTS: dict[str, dict] = {
     "iter4/ls4": {"solver_ls_iterations": 4},
     "iter3/ls6": {"solver_iterations": 3, "solver_ls_iterations": 6},
     "dt0.008x5,iter4/ls4": {"timestep": 0.008, "solver_ls_iterations": 4},
+    # Fewer contact rows: at most N contacts per condim group, the deepest.
+    # Under the scripted expert at most 8 condim-3 contacts are active at
+    # once, under random actions at most 16 (fingers and palm on the table).
+    "contacts12": {"max_contact_points": 12},
+    "contacts16": {"max_contact_points": 16},
+    "dt0.008x5,contacts12": {"timestep": 0.008, "max_contact_points": 12},
 }

@@ -373,6 +373,15 @@ def _load_model(config: EnvConfig, xml_path: Path) -> mujoco.MjModel:
         for geom in root.iter("geom"):
             if geom.get("name") == "obstacle":
                 geom.set("size", str(config.obstacle_radius))
+    if config.max_contact_points is not None:
+        # mujoco-mjx reads this custom numeric in collision(): per condim
+        # group, only the max_contact_points most penetrating contacts are kept.
+        custom = root.find("custom")
+        if custom is None:
+            custom = ET.SubElement(root, "custom")
+        ET.SubElement(
+            custom, "numeric", name="max_contact_points", data=str(config.max_contact_points)
+        )
     model = mujoco.MjModel.from_xml_string(ET.tostring(root, encoding="unicode"))
     if config.timestep is not None:
         model.opt.timestep = config.timestep

@@ -244,6 +244,7 @@ def test_expert_action_shapes():
         ("obstacle_z_range", (0.7, 0.5)),
         ("timestep", 0.003),
         ("solver_iterations", 0),
+        ("max_contact_points", 0),
         ("obstacle_radius", 0.0),
     ],
 )
@@ -285,6 +286,19 @@ def test_only_the_contacts_that_matter_are_computed(s1, s2):
     obstacle_pairs = {frozenset(("obstacle", g)) for g in (*arm, *gripper, "object0")}
     assert pairs(s1) == s1_pairs
     assert pairs(s2) == s1_pairs | obstacle_pairs
+
+
+def test_max_contact_points_caps_every_condim_group():
+    """The cap reaches MJX (a custom numeric in the compiled model): at most
+    12 contacts per condim group, the frictionless obstacle's 11 untouched."""
+    from mujoco import mjx
+
+    def per_condim(env):
+        return np.bincount(np.asarray(mjx.make_data(env.mjx_model)._impl.contact.dim)).tolist()
+
+    assert per_condim(FetchPickAndPlace(EnvConfig(scenario="s2"))) == [0, 11, 0, 20, 8]
+    capped = FetchPickAndPlace(EnvConfig(scenario="s2", max_contact_points=12))
+    assert per_condim(capped) == [0, 11, 0, 12, 8]
 
 
 def test_reset_computes_positions_only_and_the_next_step_does_not_miss_the_rest(s2):
