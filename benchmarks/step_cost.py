@@ -47,11 +47,10 @@ def main(argv=None):
     p.add_argument(
         "--variant",
         choices=list(PHYSICS_VARIANTS),
-        default="xml",
-        help="a named physics variant (mjx_fetch/config.py) [xml]",
+        help="a named physics variant (mjx_fetch/config.py) [EnvConfig's defaults]",
     )
     args = p.parse_args(argv)
-    overrides = PHYSICS_VARIANTS[args.variant]
+    overrides = PHYSICS_VARIANTS[args.variant] if args.variant else {}
     print(
         "| scenario | contacts | constraint rows | flops / env / substep | bytes / env / substep |"
     )

@@ -124,6 +124,10 @@ class RunSpec:
         env_config = {
             k: tuple(v) if isinstance(v, list) else v for k, v in values["env_config"].items()
         }
+        if values["env"] == "fetch":
+            # A field the run's config.json lacks did not exist when it was
+            # trained: rebuild the env without it, not with today's default.
+            env_config = {**_import_mjx_fetch().config.FIELDS_ADDED_LATER, **env_config}
         ddpg = {k: tuple(v) if isinstance(v, list) else v for k, v in values["ddpg"].items()}
         return cls(
             env=values["env"],

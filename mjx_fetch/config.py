@@ -53,14 +53,18 @@ class EnvConfig:
     obstacle_speed_range: tuple[float, float] = (0.10, 0.30)  # m/s
     obstacle_radius: float | None = None  # sphere radius; None keeps the XML's 0.03
 
-    # Physics. control_dt / timestep substeps per action; None keeps the XML's.
+    # Physics. control_dt / timestep substeps per action. The defaults are the
+    # "dt0.008x5,contacts12" variant below: 5 substeps of 0.008 s and at most
+    # 12 contacts per condim group, 2.1x the scene's own 0.005 x 8 with every
+    # contact in S2 on an H100, within the parity limits (benchmarks/RESULTS.md).
+    # None keeps the XML's setting (timestep, iterations) or every contact.
     control_dt: float = 0.04
-    timestep: float | None = None
+    timestep: float | None = 0.008
     solver_iterations: int | None = None
     solver_ls_iterations: int | None = None
     # MJX keeps at most this many contacts per condim group (the deepest),
-    # so the solver sees fewer rows; None keeps every candidate contact.
-    max_contact_points: int | None = None
+    # so the solver sees fewer rows.
+    max_contact_points: int | None = 12
 
     def __post_init__(self):
         _choice("scenario", self.scenario, SCENARIOS)
@@ -146,10 +150,22 @@ def _interval(name, value):
         raise ValueError(f"{name} must be a (low, high) tuple with low <= high, got {value!r}")
 
 
-# Named physics settings (EnvConfig overrides) that the benchmarks compare for
-# speed, parity and the scripted expert's success. "xml" is the scene as
-# committed (timestep 0.005 x 8 substeps, Newton 4 iterations / 8 line-search).
-PHYSICS_VARIANTS: dict[str, dict] = {
+# The physics of the scene file as written: the XML's timestep (0.005 x 8
+# substeps) and solver iterations (Newton 4 / 8 line-search), every contact.
+XML_PHYSICS = {
+    "timestep": None,
+    "solver_iterations": None,
+    "solver_ls_iterations": None,
+    "max_contact_points": None,
+}
+
+# EnvConfig fields added after runs were stored, with the value that rebuilds
+# those runs' env: a config.json without the field was trained without it.
+FIELDS_ADDED_LATER = {"max_contact_points": None}
+
+# Named physics settings (EnvConfig overrides, each relative to the XML's)
+# that the benchmarks compare for speed, parity and the scripted expert.
+_VARIANT_CHANGES: dict[str, dict] = {
     "xml": {},
     "dt0.01x4": {"timestep": 0.01},
     "iter2/4": {"solver_iterations": 2, "solver_ls_iterations": 4},
@@ -165,5 +181,9 @@ PHYSICS_VARIANTS: dict[str, dict] = {
     # once, under random actions at most 16 (fingers and palm on the table).
     "contacts12": {"max_contact_points": 12},
     "contacts16": {"max_contact_points": 16},
+    # EnvConfig's defaults.
     "dt0.008x5,contacts12": {"timestep": 0.008, "max_contact_points": 12},
+}
+PHYSICS_VARIANTS: dict[str, dict] = {
+    name: {**XML_PHYSICS, **changes} for name, changes in _VARIANT_CHANGES.items()
 }

@@ -263,19 +263,17 @@ def test_five_dimensional_action_mode_drives_fingers_separately():
     np.testing.assert_allclose(np.asarray(data.ctrl), [q[1] - 1.0, q[0] + 1.0], atol=1e-6)
 
 
-def test_only_the_contacts_that_matter_are_computed(s1, s2):
-    """MJX computes every candidate contact each substep: the scene's contact
-    bits must leave exactly these pairs (the obstacle's only in S2)."""
+def test_only_the_contacts_that_matter_are_computed():
+    """MJX computes every candidate contact each substep (max_contact_points
+    only drops some after computing them): the scene's contact bits must
+    leave exactly these pairs (the obstacle's only in S2)."""
     import mujoco
+    from mujoco.mjx._src.collision_driver import geom_pairs  # MJX's own candidate list
 
-    def pairs(jitted):
-        m = jitted.env.mj_model
-        # After a step: reset computes positions only, the step all contacts.
-        state = jitted.step(jitted.reset(jitted.keys(0)), jnp.zeros((BATCH, 4)))
-        con = state.data._impl.contact
+    def pairs(scenario):
+        m = FetchPickAndPlace(EnvConfig(scenario=scenario)).mj_model
         name = lambda g: mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, int(g))
-        g1, g2 = np.asarray(con.geom1)[0], np.asarray(con.geom2)[0]
-        return {frozenset((name(a), name(b))) for a, b in zip(g1, g2, strict=True)}
+        return {frozenset((name(g1), name(g2))) for g1, g2, *_ in geom_pairs(m)}
 
     gripper = ("palm", "r_finger", "l_finger")
     s1_pairs = {frozenset(("object0", "table")), frozenset(("object0", "floor"))}
@@ -284,21 +282,32 @@ def test_only_the_contacts_that_matter_are_computed(s1, s2):
     arm = ("shoulder_pan", "shoulder_lift", "upperarm_roll", "elbow_flex", "forearm_roll",
            "wrist_flex", "wrist_roll")  # fmt: skip
     obstacle_pairs = {frozenset(("obstacle", g)) for g in (*arm, *gripper, "object0")}
-    assert pairs(s1) == s1_pairs
-    assert pairs(s2) == s1_pairs | obstacle_pairs
+    assert pairs("s1") == s1_pairs
+    assert pairs("s2") == s1_pairs | obstacle_pairs
 
 
 def test_max_contact_points_caps_every_condim_group():
-    """The cap reaches MJX (a custom numeric in the compiled model): at most
-    12 contacts per condim group, the frictionless obstacle's 11 untouched."""
+    """The cap reaches MJX (a custom numeric in the compiled model): by default
+    at most 12 contacts per condim group, the frictionless obstacle's 11
+    untouched; None keeps all 20 condim-3 candidates."""
     from mujoco import mjx
 
     def per_condim(env):
         return np.bincount(np.asarray(mjx.make_data(env.mjx_model)._impl.contact.dim)).tolist()
 
-    assert per_condim(FetchPickAndPlace(EnvConfig(scenario="s2"))) == [0, 11, 0, 20, 8]
-    capped = FetchPickAndPlace(EnvConfig(scenario="s2", max_contact_points=12))
-    assert per_condim(capped) == [0, 11, 0, 12, 8]
+    assert per_condim(FetchPickAndPlace(EnvConfig(scenario="s2"))) == [0, 11, 0, 12, 8]
+    uncapped = FetchPickAndPlace(EnvConfig(scenario="s2", max_contact_points=None))
+    assert per_condim(uncapped) == [0, 11, 0, 20, 8]
+
+
+def test_default_physics_is_the_fast_variant_and_xml_physics_the_scene_file():
+    from mjx_fetch.config import PHYSICS_VARIANTS
+
+    fast = FetchPickAndPlace(EnvConfig())
+    assert fast.n_substeps == 5 and abs(fast.dt - 0.04) < 1e-9
+    xml = FetchPickAndPlace(EnvConfig(**PHYSICS_VARIANTS["xml"]))
+    assert xml.n_substeps == 8 and abs(xml.dt - 0.04) < 1e-9
+    assert EnvConfig(**PHYSICS_VARIANTS["dt0.008x5,contacts12"]) == EnvConfig()
 
 
 def test_reset_computes_positions_only_and_the_next_step_does_not_miss_the_rest(s2):

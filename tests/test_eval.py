@@ -341,6 +341,9 @@ def test_the_committed_trained_run_loads_as_the_readme_uses_it():
         "sparse",
     )
     assert policy.spec.ddpg.num_envs == 2048 and policy.spec.ddpg.n_batches == 2000
+    # Its config.json predates max_contact_points: it is rebuilt uncapped, on
+    # the physics it was trained on (the XML's 0.005 s x 8), not on today's defaults.
+    assert policy.env.config.max_contact_points is None and policy.env.n_substeps == 8
     mean = policy.normalizer.mean
     assert mean["observation"].shape == (25,) and mean["goal"].shape == (3,)  # the S1 layout
     std = np.asarray(policy.normalizer.std["observation"])
