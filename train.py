@@ -88,6 +88,10 @@ ENV_HELP = {
     "c1": (float, "dense reward gain on the block-target distance"),
     "c2": (float, "dense reward gain on the obstacle term"),
     "c3": (float, "gain of the joint-speed penalty c3 * |qdot|^2 (eq. 3; 0: off)"),
+    "collision_penalty": (
+        float,
+        "S2, not in the paper: reward -C for each step the obstacle touches the robot (0: off)",
+    ),
     "distance_threshold": (float, "success radius around the target (m)"),
     "obstacle_threshold": (float, "sparse S2 penalty when the obstacle is nearer than this (m)"),
     "timestep": (float | None, "physics timestep (s; 'none': the XML's)"),

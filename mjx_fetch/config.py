@@ -35,7 +35,11 @@ class EnvConfig:
     obstacle_threshold: float = 0.05  # delta_o: R_o below this is penalised (eq. 1)
     c1: float = 1.0  # dense gain on R_d
     c2: float = 1.0  # dense gain on the obstacle term
-    c3: float = 0.0  # gain on ||qdot||^2 of the 7 arm joints (eq. 3); 0 = off
+    c3: float = 0.0
+    # Not in the paper: -collision_penalty for each control step in which the
+    # obstacle touches the robot (S2). Eq. 1's proximity term is measured
+    # from the grip site, and the palm and fingers reach past its 5 cm zone.
+    collision_penalty: float = 0.0  # gain on ||qdot||^2 of the 7 arm joints (eq. 3); 0 = off
 
     obj_range: float = 0.15  # block (x, y) uniform in +-obj_range around the gripper
     target_range: float = 0.15
@@ -84,7 +88,7 @@ class EnvConfig:
             "control_dt",
         ):
             _positive(name, getattr(self, name))
-        for name in ("c1", "c2", "c3", "block_min_gripper_distance"):
+        for name in ("c1", "c2", "c3", "collision_penalty", "block_min_gripper_distance"):
             value = getattr(self, name)
             if not _finite(value) or value < 0:
                 raise ValueError(f"{name} must be finite and >= 0, got {value!r}")

@@ -88,7 +88,7 @@ class State:
     metrics: float32 scalars (is_success, failed_to_reach, collided, reached,
     distance, obstacle_distance, physics_unstable, nonfinite_action).
     info: {"step": int32, "obstacle": {"pos": (3,), "vel": (3,)},
-    "reward_info": {"obstacle_distance", "joint_speed_sq"}}.
+    "reward_info": {"obstacle_distance", "joint_speed_sq", "obstacle_contact"}}.
     """
 
     data: mjx.Data
@@ -174,8 +174,8 @@ class FetchPickAndPlace:
             .set(obstacle["pos"])
         )
         data = _positions(self.mjx_model, d0.replace(qpos=qpos, mocap_pos=mocap_pos))
-        obs, reward_info = self._observe(data, obstacle, goal)
         zero = jnp.zeros((), jnp.float32)
+        obs, reward_info = self._observe(data, obstacle, goal, contact=zero)
         metrics = self._metrics(obs, reward_info, collided=zero, unstable=zero, nonfinite=zero)
         reward = self.compute_reward(obs["achieved_goal"], goal, reward_info)
         info = {"step": jnp.zeros((), jnp.int32), "obstacle": obstacle, "reward_info": reward_info}
@@ -204,7 +204,7 @@ class FetchPickAndPlace:
         unstable = jnp.maximum(state.metrics["physics_unstable"], blew_up.astype(jnp.float32))
 
         goal = state.obs["desired_goal"]
-        obs, reward_info = self._observe(new_data, obstacle, goal)
+        obs, reward_info = self._observe(new_data, obstacle, goal, contact=hit)
         collided = jnp.maximum(state.metrics["collided"], hit)
         nonfinite = state.metrics["nonfinite_action"] + (~finite.all()).astype(jnp.float32)
         metrics = self._metrics(obs, reward_info, collided, unstable, nonfinite)
@@ -306,7 +306,7 @@ class FetchPickAndPlace:
         )
         return jnp.any(robot & (con.dist < 0)).astype(jnp.float32)
 
-    def _observe(self, data, obstacle, goal):
+    def _observe(self, data, obstacle, goal, contact):
         """The reference's 25-D observation (+ 9 obstacle features in S2) and reward info."""
         m, dt = self.mjx_model, self.dt
         grip_pos = data.site_xpos[self._grip_site]
@@ -343,6 +343,7 @@ class FetchPickAndPlace:
         reward_info = {
             "obstacle_distance": r_o.astype(jnp.float32),
             "joint_speed_sq": jnp.sum(data.qvel[self._arm_dadr] ** 2).astype(jnp.float32),
+            "obstacle_contact": contact,
         }
         return obs, reward_info
 

@@ -32,7 +32,9 @@ def compute_reward(
       config: the task; selects sparse (eq. 1) or dense (eq. 2) and the gains.
       achieved_goal, desired_goal: (..., 3) block and target positions.
       reward_info: dict of (...) arrays: "obstacle_distance" (R_o, end-effector
-        to obstacle surface, m) and "joint_speed_sq" (||qdot||^2 of the arm).
+        to obstacle surface, m), "joint_speed_sq" (||qdot||^2 of the arm) and
+        "obstacle_contact" (1.0 if the obstacle touched the robot during the
+        step; read only when config.collision_penalty > 0).
     Returns:
       (...) float32 rewards. Broadcasts over leading dimensions.
     """
@@ -50,6 +52,9 @@ def compute_reward(
             else:
                 obstacle_term = jnp.maximum(config.obstacle_threshold - r_o, 0.0)
             reward = reward - config.c2 * obstacle_term
+    if config.has_obstacle and config.collision_penalty > 0:
+        contact = jnp.asarray(reward_info["obstacle_contact"])
+        reward = reward - config.collision_penalty * contact
     if config.c3 > 0:
         reward = reward - config.c3 * jnp.asarray(reward_info["joint_speed_sq"])
     return reward.astype(jnp.float32)
@@ -61,7 +66,9 @@ def reward_range(config: EnvConfig) -> tuple[float, float]:
     The trainer uses the lower bound to clip critic targets at low / (1 - gamma).
     """
     if config.reward == "sparse" and config.c3 == 0:
-        return (-2.0 if config.has_obstacle else -1.0), 0.0
+        if config.has_obstacle:
+            return -2.0 - config.collision_penalty, 0.0
+        return -1.0, 0.0
     if config.reward == "dense" and config.has_obstacle and config.dense_obstacle_term == "literal":
         return -float("inf"), float("inf")
     return -float("inf"), 0.0

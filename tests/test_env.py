@@ -134,6 +134,18 @@ def test_reward_function_against_hand_computed_values():
     assert float(compute_reward(s1_dense, ag, dg, info)) == pytest.approx(-(0.5 + 0.4))
     far = {"obstacle_distance": jnp.array(1.0), "joint_speed_sq": jnp.array(0.0)}
     assert float(compute_reward(cfg, ag, dg, far)) == pytest.approx(-0.5)
+    # The collision penalty (off by default) charges contact, not proximity.
+    touching = {**far, "obstacle_contact": jnp.array(1.0)}
+    assert float(compute_reward(cfg, ag, dg, touching)) == pytest.approx(-0.5)
+    sparse_c = cfg.replace(reward="sparse", collision_penalty=3.0)
+    assert float(compute_reward(sparse_c, dg, dg, touching)) == pytest.approx(-3.0)
+    assert float(compute_reward(sparse_c, ag, dg, {**info, "obstacle_contact": 1.0})) == -5.0
+    assert float(compute_reward(sparse_c, dg, dg, {**touching, "obstacle_contact": 0.0})) == 0.0
+    assert float(compute_reward(cfg.replace(collision_penalty=3.0), ag, dg, touching)) == (
+        pytest.approx(-3.5)
+    )
+    s1_c = EnvConfig(scenario="s1", collision_penalty=3.0)  # no obstacle, no charge
+    assert float(compute_reward(s1_c, dg, dg, touching)) == 0.0
     # Broadcasts over leading dims (HER relabels whole batches).
     big_ag = jnp.zeros((5, 4, 3))
     big_info = {k: jnp.broadcast_to(v, (5, 4)) for k, v in info.items()}
@@ -169,9 +181,11 @@ def test_collision_flag_latches_and_vetoes_success(s2):
     np.testing.assert_array_equal(state.metrics["is_success"], 0.0)
     np.testing.assert_array_equal(state.info["reward_info"]["obstacle_distance"], 0.0)
     np.testing.assert_array_equal(state.reward, -1.0)  # sparse: block on target, R_o < delta_o
+    np.testing.assert_array_equal(state.info["reward_info"]["obstacle_contact"], 1.0)
     far = {"pos": grip.at[:, 2].set(-1.0), "vel": jnp.zeros_like(grip)}
     state = s2.step(state.replace(info={**state.info, "obstacle": far}), jnp.zeros((BATCH, 4)))
     np.testing.assert_array_equal(state.metrics["collided"], 1.0)  # latched
+    np.testing.assert_array_equal(state.info["reward_info"]["obstacle_contact"], 0.0)  # per step
     np.testing.assert_array_equal(state.reward, 0.0)
     np.testing.assert_array_equal(state.metrics["is_success"], 0.0)
     # Without the collision the same placement succeeds.
@@ -240,6 +254,7 @@ def test_expert_action_shapes():
         ("episode_length", 0),
         ("distance_threshold", -0.1),
         ("c2", float("nan")),
+        ("collision_penalty", -1.0),
         ("target_air_probability", 1.5),
         ("obstacle_z_range", (0.7, 0.5)),
         ("timestep", 0.003),

@@ -387,6 +387,7 @@ def test_critic_target_clip_follows_the_env_reward_range(tmp_path):
     literal = spec(scenario="s2", reward="dense", dense_obstacle_term="literal")
     assert literal.ddpg.reward_min is None and literal.ddpg.reward_max is None
     assert spec(scenario="s2", reward_min=-3.0).ddpg.reward_min == -3.0  # explicit wins
+    assert spec(scenario="s2", collision_penalty=2.0).ddpg.reward_min == -4.0
 
 
 @pytest.mark.slow

@@ -1,0 +1,160 @@
+"""Where, when and how a policy hits the S2 obstacle.
+
+    python benchmarks/collision_anatomy.py --run benchmarks/trained/s2-sparse-2048envs --episodes 256
+    python benchmarks/collision_anatomy.py --expert --episodes 256     # the scripted expert
+
+Rolls the run's deterministic policy (on the run's own env) or the scripted
+expert (on today's default S2 env) over fresh episodes. At every control
+step it records which robot geoms touch the obstacle at the step's last
+substep, R_o (grip site to the obstacle's surface, the sparse penalty's
+distance) and the grip-site-to-block distance. Per collided episode it
+reports:
+
+- the first geom seen touching;
+- the step of the first collision;
+- whether the block was between the fingers then;
+- the smallest R_o up to that step.
+
+It also reports the spawn: R_o at reset. A contact that starts and ends
+between two control steps is counted as "(within a step)": the collision
+flag sees every substep, this recording only the last.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import json
+import os
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+import mjx_fetch  # noqa: E402, F401  (XLA's CPU flags, before JAX starts)
+
+HELD_DISTANCE = 0.03  # grip site to block centre (m): the block is between the fingers
+
+
+def anatomy(hits, collided, r_o, grip_block, names) -> dict:
+    """Summarise recorded episodes (numpy, no JAX).
+
+    Args:
+      hits: (T + 1, E, G) bool, geom g touches the obstacle at step t.
+      collided: (T + 1, E) the latched collision flag (0/1).
+      r_o: (T + 1, E) R_o in m; grip_block: (T + 1, E) grip site to block, m.
+      names: G geom names.
+    """
+    hits, collided = np.asarray(hits, bool), np.asarray(collided) > 0
+    episodes = collided.shape[1]
+    hit_eps = np.flatnonzero(collided[-1])
+    first_geom, touched = collections.Counter(), collections.Counter()
+    steps, held, r_min = [], [], []
+    for e in hit_eps:
+        t = int(np.argmax(collided[:, e]))
+        steps.append(t)
+        held.append(bool(grip_block[t, e] < HELD_DISTANCE))
+        r_min.append(float(np.min(r_o[: max(t, 1), e])))
+        seen = np.flatnonzero(hits[:, e].any(axis=1))
+        first_geom[names[int(np.argmax(hits[seen[0], e]))] if len(seen) else "(within a step)"] += 1
+        for g in np.flatnonzero(hits[:, e].any(axis=0)):
+            touched[names[g]] += 1
+    spawn = np.asarray(r_o[0])
+    quartiles = np.percentile(steps, [25, 50, 75]).tolist() if steps else None
+    return {
+        "episodes": episodes,
+        "collided": len(hit_eps),
+        "first_geom": dict(first_geom.most_common()),
+        "episodes_touching": dict(touched.most_common()),
+        "collision_step_quartiles": quartiles,
+        "held_at_collision": float(np.mean(held)) if held else None,
+        "median_min_r_o_before": float(np.median(r_min)) if r_min else None,
+        "spawn_r_o_below": {f"{d:.2f}": float(np.mean(spawn < d)) for d in (0.02, 0.05, 0.1)},
+    }
+
+
+def record(env, act, episodes: int, seed: int):
+    """(hits, collided, r_o, grip_block) of ``episodes`` fresh episodes, as numpy."""
+    import jax
+    import jax.numpy as jnp
+
+    robot = np.flatnonzero(np.asarray(env._robot_geoms))
+
+    def frame(state):
+        con = state.data._impl.contact
+        other = jnp.where(
+            con.geom1 == env._obstacle_geom,
+            con.geom2,
+            jnp.where(con.geom2 == env._obstacle_geom, con.geom1, -1),
+        )
+        touching = con.dist < 0
+        hits = jnp.stack([jnp.any(touching & (other == g), axis=-1) for g in robot], -1)
+        o = state.obs["observation"]
+        return (
+            hits,
+            state.metrics["collided"],
+            state.metrics["obstacle_distance"],
+            jnp.linalg.norm(o[:, 0:3] - o[:, 3:6], axis=-1),
+        )
+
+    @jax.jit
+    def unroll(key):
+        state = jax.vmap(env.reset)(jax.random.split(key, episodes))
+
+        def step(state, _):
+            state = jax.vmap(env.step)(state, act(state.obs))
+            return state, frame(state)
+
+        _, frames = jax.lax.scan(step, state, None, length=env.episode_length)
+        return jax.tree.map(lambda f, rest: jnp.concatenate([f[None], rest]), frame(state), frames)
+
+    return jax.device_get(unroll(jax.random.PRNGKey(seed)))
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    who = p.add_mutually_exclusive_group(required=True)
+    who.add_argument("--run", help="an S2 run directory with a checkpoint")
+    who.add_argument("--expert", action="store_true", help="the scripted expert instead")
+    p.add_argument("--episodes", type=int, default=256)
+    p.add_argument("--seed", type=int, default=7)
+    args = p.parse_args(argv)
+    if args.episodes < 1:
+        p.error("--episodes must be positive")
+
+    import mujoco
+
+    from ddpg_jax import run as run_lib
+    from ddpg_jax.training import networks_for
+    from mjx_fetch import EnvConfig, FetchPickAndPlace, expert_action
+
+    if args.expert:
+        env = FetchPickAndPlace(EnvConfig(scenario="s2"))
+
+        def act(obs):
+            return expert_action(obs["observation"], obs["desired_goal"], env.action_size)
+    else:
+        try:
+            policy = run_lib.load_policy(args.run)
+        except run_lib.RunError as e:
+            p.error(str(e))
+        env = policy.env
+        if not env.config.has_obstacle:
+            p.error(f"{args.run} is an S1 run: there is no obstacle to hit")
+        networks = networks_for(env, policy.spec.ddpg)
+
+        def act(obs):
+            return networks.policy(
+                policy.actor_params, policy.normalizer, obs["observation"], obs["desired_goal"]
+            )
+
+    names = [
+        mujoco.mj_id2name(env.mj_model, mujoco.mjtObj.mjOBJ_GEOM, int(g))
+        for g in np.flatnonzero(np.asarray(env._robot_geoms))
+    ]
+    result = anatomy(*record(env, act, args.episodes, args.seed), names)
+    print(json.dumps(result, indent=1))
+
+
+if __name__ == "__main__":
+    main()
