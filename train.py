@@ -88,6 +88,10 @@ ENV_HELP = {
     "c1": (float, "dense reward gain on the block-target distance"),
     "c2": (float, "dense reward gain on the obstacle term"),
     "c3": (float, "gain of the joint-speed penalty c3 * |qdot|^2 (eq. 3; 0: off)"),
+    "obstacle_clearance": (
+        float,
+        "S2: at reset the obstacle's surface at least this far from the grip site (m; 0: anywhere)",
+    ),
     "collision_penalty": (
         float,
         "S2, not in the paper: reward -C for each step the obstacle touches the robot (0: off)",

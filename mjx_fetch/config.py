@@ -55,6 +55,10 @@ class EnvConfig:
     obstacle_y_half_span: float = 0.25
     obstacle_z_range: tuple[float, float] = (0.42, 0.55)
     obstacle_speed_range: tuple[float, float] = (0.10, 0.30)  # m/s
+    # At reset the obstacle's surface is at least this far from the grip site
+    # (its position redrawn until so). 0: anywhere in its ranges, where 2.3%
+    # of episodes start within 2 cm of the gripper (collision_anatomy.py).
+    obstacle_clearance: float = 0.0
     obstacle_radius: float | None = None  # sphere radius; None keeps the XML's 0.03
 
     # Physics. control_dt / timestep substeps per action. The defaults are the
@@ -88,7 +92,14 @@ class EnvConfig:
             "control_dt",
         ):
             _positive(name, getattr(self, name))
-        for name in ("c1", "c2", "c3", "collision_penalty", "block_min_gripper_distance"):
+        for name in (
+            "c1",
+            "c2",
+            "c3",
+            "collision_penalty",
+            "block_min_gripper_distance",
+            "obstacle_clearance",
+        ):
             value = getattr(self, name)
             if not _finite(value) or value < 0:
                 raise ValueError(f"{name} must be finite and >= 0, got {value!r}")

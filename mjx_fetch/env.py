@@ -119,6 +119,13 @@ class FetchPickAndPlace:
         self._mocap_obstacle = int(m.body_mocapid[body("obstacle")])
         self._obstacle_geom = m.geom("obstacle").id
         self.obstacle_radius = float(m.geom_size[self._obstacle_geom, 0])
+        if config.obstacle_clearance + self.obstacle_radius >= config.obstacle_y_half_span:
+            # Beyond this, no obstacle position of the sweep may be far enough.
+            raise ValueError(
+                f"obstacle_clearance={config.obstacle_clearance} plus the obstacle radius "
+                f"{self.obstacle_radius} must be below obstacle_y_half_span="
+                f"{config.obstacle_y_half_span}"
+            )
         robot_geoms = np.zeros(m.ngeom, dtype=bool)
         robot_geoms[[m.geom(g).id for g in ROBOT_GEOMS]] = True
         self._robot_geoms = jnp.asarray(robot_geoms)
@@ -256,15 +263,32 @@ class FetchPickAndPlace:
         c = self.config
         kx, ky, kz, ks, kd = jax.random.split(key, 5)
         lo, hi = self._obstacle_y_bounds()
-        x = g[0] + jax.random.uniform(kx, minval=-c.obstacle_x_range, maxval=c.obstacle_x_range)
-        y = jax.random.uniform(ky, minval=lo, maxval=hi)
-        z = jax.random.uniform(kz, minval=c.obstacle_z_range[0], maxval=c.obstacle_z_range[1])
+
+        def draw(kx, ky, kz):
+            x = g[0] + jax.random.uniform(kx, minval=-c.obstacle_x_range, maxval=c.obstacle_x_range)
+            y = jax.random.uniform(ky, minval=lo, maxval=hi)
+            z = jax.random.uniform(kz, minval=c.obstacle_z_range[0], maxval=c.obstacle_z_range[1])
+            return jnp.stack([x, y, z])
+
+        pos = draw(kx, ky, kz)
+        if c.obstacle_clearance > 0:  # static: the default draws exactly as before
+
+            def too_close(carry):
+                _, p = carry
+                return jnp.linalg.norm(p - g) - self.obstacle_radius < c.obstacle_clearance
+
+            def redraw(carry):
+                k, _ = carry
+                k, sub = jax.random.split(k)
+                return k, draw(*jax.random.split(sub, 3))
+
+            _, pos = jax.lax.while_loop(too_close, redraw, (jax.random.fold_in(key, 1), pos))
         speed = jax.random.uniform(
             ks, minval=c.obstacle_speed_range[0], maxval=c.obstacle_speed_range[1]
         )
         direction = jnp.where(jax.random.bernoulli(kd), 1.0, -1.0)
         vel = jnp.array([0.0, 1.0, 0.0], jnp.float32) * speed * direction
-        return {"pos": jnp.stack([x, y, z]).astype(jnp.float32), "vel": vel}
+        return {"pos": pos.astype(jnp.float32), "vel": vel}
 
     def _move_obstacle(self, obstacle):
         """Constant y speed, reflected at the y bounds; x and z stay."""

@@ -118,6 +118,22 @@ def test_reset_distributions_within_ranges(s2):
     np.testing.assert_allclose(np.linalg.norm(ag[:, :2] - g[:2], axis=1) >= 0.1, True)
 
 
+def test_obstacle_clearance_redraws_spawns_near_the_gripper():
+    env = FetchPickAndPlace(EnvConfig(scenario="s2", obstacle_clearance=0.1))
+    g = env.initial_gripper_pos
+    obstacle = jax.jit(jax.vmap(env._sample_obstacle))(
+        jax.random.split(jax.random.PRNGKey(7), 4000)
+    )
+    pos = np.asarray(obstacle["pos"])
+    clearance = np.linalg.norm(pos - g, axis=1) - env.obstacle_radius
+    assert clearance.min() >= 0.1
+    c = env.config  # still inside the sampling ranges
+    assert (np.abs(pos[:, 0] - g[0]) <= c.obstacle_x_range + 1e-6).all()
+    assert ((pos[:, 2] >= c.obstacle_z_range[0]) & (pos[:, 2] <= c.obstacle_z_range[1])).all()
+    with pytest.raises(ValueError, match="obstacle_clearance"):
+        FetchPickAndPlace(EnvConfig(scenario="s2", obstacle_clearance=0.3))
+
+
 def test_reward_function_against_hand_computed_values():
     ag = jnp.array([0.0, 0.0, 0.0])
     dg = jnp.array([0.3, 0.4, 0.0])  # R_d = 0.5
@@ -255,6 +271,7 @@ def test_expert_action_shapes():
         ("distance_threshold", -0.1),
         ("c2", float("nan")),
         ("collision_penalty", -1.0),
+        ("obstacle_clearance", -0.1),
         ("target_air_probability", 1.5),
         ("obstacle_z_range", (0.7, 0.5)),
         ("timestep", 0.003),
