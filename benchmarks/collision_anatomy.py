@@ -10,7 +10,7 @@ substep, R_o (grip site to the obstacle's surface, the sparse penalty's
 distance) and the grip-site-to-block distance. Per collided episode it
 reports:
 
-- the first geom seen touching;
+- the geom touching at the end of the step that latched the collision;
 - the step of the first collision;
 - whether the block was between the fingers then;
 - the smallest R_o up to that step.
@@ -55,8 +55,8 @@ def anatomy(hits, collided, r_o, grip_block, names) -> dict:
         steps.append(t)
         held.append(bool(grip_block[t, e] < HELD_DISTANCE))
         r_min.append(float(np.min(r_o[: max(t, 1), e])))
-        seen = np.flatnonzero(hits[:, e].any(axis=1))
-        first_geom[names[int(np.argmax(hits[seen[0], e]))] if len(seen) else "(within a step)"] += 1
+        at_t = np.flatnonzero(hits[t, e])  # the step whose substeps latched the flag
+        first_geom[names[int(at_t[0])] if len(at_t) else "(within a step)"] += 1
         for g in np.flatnonzero(hits[:, e].any(axis=0)):
             touched[names[g]] += 1
     spawn = np.asarray(r_o[0])

@@ -113,8 +113,9 @@ def derive(
 
 
 def _physics_overrides(env_config: EnvConfig) -> dict:
+    """The env's physics fields, None ("the XML's") included, for measure_mjx."""
     names = ("timestep", "solver_iterations", "solver_ls_iterations", "max_contact_points")
-    return {k: getattr(env_config, k) for k in names if getattr(env_config, k) is not None}
+    return {k: getattr(env_config, k) for k in names}
 
 
 def print_table(r: dict) -> None:
@@ -164,7 +165,7 @@ def main(argv=None):
         scenario=args.scenario,
         reward=args.reward,
         episode_length=args.steps,
-        timestep=args.timestep,
+        **({} if args.timestep is None else {"timestep": args.timestep}),
     )
     overrides = {
         "num_envs": args.num_envs,

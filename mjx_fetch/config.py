@@ -35,11 +35,11 @@ class EnvConfig:
     obstacle_threshold: float = 0.05  # delta_o: R_o below this is penalised (eq. 1)
     c1: float = 1.0  # dense gain on R_d
     c2: float = 1.0  # dense gain on the obstacle term
-    c3: float = 0.0
+    c3: float = 0.0  # gain on ||qdot||^2 of the 7 arm joints (eq. 3); 0 = off
     # Not in the paper: -collision_penalty for each control step in which the
     # obstacle touches the robot (S2). Eq. 1's proximity term is measured
     # from the grip site, and the palm and fingers reach past its 5 cm zone.
-    collision_penalty: float = 0.0  # gain on ||qdot||^2 of the 7 arm joints (eq. 3); 0 = off
+    collision_penalty: float = 0.0
 
     obj_range: float = 0.15  # block (x, y) uniform in +-obj_range around the gripper
     target_range: float = 0.15
@@ -123,6 +123,12 @@ class EnvConfig:
                 )
         if self.obstacle_radius is not None:
             _positive("obstacle_radius", self.obstacle_radius)
+        if self.has_obstacle and self.obstacle_clearance >= self.obstacle_y_half_span:
+            # (The env checks it again with the obstacle's radius added.)
+            raise ValueError(
+                f"obstacle_clearance must be below obstacle_y_half_span="
+                f"{self.obstacle_y_half_span}, got {self.obstacle_clearance!r}"
+            )
         for name in ("solver_iterations", "solver_ls_iterations", "max_contact_points"):
             value = getattr(self, name)
             if value is not None and (not isinstance(value, int) or value < 1):
@@ -176,7 +182,11 @@ XML_PHYSICS = {
 
 # EnvConfig fields added after runs were stored, with the value that rebuilds
 # those runs' env: a config.json without the field was trained without it.
-FIELDS_ADDED_LATER = {"max_contact_points": None}
+FIELDS_ADDED_LATER = {
+    "max_contact_points": None,
+    "collision_penalty": 0.0,
+    "obstacle_clearance": 0.0,
+}
 
 # Named physics settings (EnvConfig overrides, each relative to the XML's)
 # that the benchmarks compare for speed, parity and the scripted expert.

@@ -88,7 +88,7 @@ class State:
     metrics: float32 scalars (is_success, failed_to_reach, collided, reached,
     distance, obstacle_distance, physics_unstable, nonfinite_action).
     info: {"step": int32, "obstacle": {"pos": (3,), "vel": (3,)},
-    "reward_info": {"obstacle_distance", "joint_speed_sq", "obstacle_contact"}}.
+    "reward_info": {"obstacle_distance", "joint_speed_sq", "obstacle_contact" (S2)}}.
     """
 
     data: mjx.Data
@@ -119,7 +119,8 @@ class FetchPickAndPlace:
         self._mocap_obstacle = int(m.body_mocapid[body("obstacle")])
         self._obstacle_geom = m.geom("obstacle").id
         self.obstacle_radius = float(m.geom_size[self._obstacle_geom, 0])
-        if config.obstacle_clearance + self.obstacle_radius >= config.obstacle_y_half_span:
+        clearance = config.obstacle_clearance + self.obstacle_radius
+        if config.has_obstacle and clearance >= config.obstacle_y_half_span:
             # Beyond this, no obstacle position of the sweep may be far enough.
             raise ValueError(
                 f"obstacle_clearance={config.obstacle_clearance} plus the obstacle radius "
@@ -367,8 +368,9 @@ class FetchPickAndPlace:
         reward_info = {
             "obstacle_distance": r_o.astype(jnp.float32),
             "joint_speed_sq": jnp.sum(data.qvel[self._arm_dadr] ** 2).astype(jnp.float32),
-            "obstacle_contact": contact,
         }
+        if self.config.has_obstacle:  # S1 has none: no 4 bytes per stored step
+            reward_info["obstacle_contact"] = contact
         return obs, reward_info
 
     def _metrics(self, obs, reward_info, collided, unstable, nonfinite):

@@ -181,14 +181,15 @@ def test_collision_anatomy_summarises_hand_built_episodes():
     hits[2:, 1, 0] = True  # episode 1: the palm, from step 2 on
     collided = np.zeros((4, 3))
     collided[2:, 1] = 1.0
-    collided[1:, 2] = 1.0  # episode 2: latched at step 1, never seen at a step's end
+    collided[1:, 2] = 1.0  # episode 2: latched at step 1, within that step's substeps
+    hits[3, 2, 1] = True  # ... and the finger touches later: not what hit first
     r_o = np.array([[0.3, 0.2, 0.04], [0.3, 0.1, 0.0], [0.3, 0.0, 0.0], [0.3, 0.0, 0.0]])
     grip_block = np.full((4, 3), 0.1)
     grip_block[1, 2] = 0.01  # episode 2 holds the block when it collides
     a = anatomy(hits, collided, r_o, grip_block, ["palm", "r_finger"])
     assert a["episodes"] == 3 and a["collided"] == 2
     assert a["first_geom"] == {"palm": 1, "(within a step)": 1}
-    assert a["episodes_touching"] == {"palm": 1}
+    assert a["episodes_touching"] == {"palm": 1, "r_finger": 1}
     assert a["collision_step_quartiles"] == pytest.approx([1.25, 1.5, 1.75])
     assert a["held_at_collision"] == 0.5
     assert a["median_min_r_o_before"] == pytest.approx((0.1 + 0.04) / 2)  # steps before the hit

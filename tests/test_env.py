@@ -128,8 +128,18 @@ def test_obstacle_clearance_redraws_spawns_near_the_gripper():
     clearance = np.linalg.norm(pos - g, axis=1) - env.obstacle_radius
     assert clearance.min() >= 0.1
     c = env.config  # still inside the sampling ranges
+    lo, hi = env._obstacle_y_bounds()
     assert (np.abs(pos[:, 0] - g[0]) <= c.obstacle_x_range + 1e-6).all()
+    assert ((pos[:, 1] >= lo) & (pos[:, 1] <= hi)).all()
     assert ((pos[:, 2] >= c.obstacle_z_range[0]) & (pos[:, 2] <= c.obstacle_z_range[1])).all()
+    # The default (no clearance) draws exactly what it drew before the option.
+    keys = jax.random.split(jax.random.PRNGKey(7), 4000)
+    default = FetchPickAndPlace(EnvConfig(scenario="s2"))
+    kx, ky, kz = jax.random.split(keys[0], 5)[:3]
+    x = g[0] + jax.random.uniform(kx, minval=-c.obstacle_x_range, maxval=c.obstacle_x_range)
+    y = jax.random.uniform(ky, minval=lo, maxval=hi)
+    z = jax.random.uniform(kz, minval=c.obstacle_z_range[0], maxval=c.obstacle_z_range[1])
+    np.testing.assert_array_equal(default._sample_obstacle(keys[0])["pos"], jnp.stack([x, y, z]))
     with pytest.raises(ValueError, match="obstacle_clearance"):
         FetchPickAndPlace(EnvConfig(scenario="s2", obstacle_clearance=0.3))
 
@@ -166,6 +176,9 @@ def test_reward_function_against_hand_computed_values():
     big_ag = jnp.zeros((5, 4, 3))
     big_info = {k: jnp.broadcast_to(v, (5, 4)) for k, v in info.items()}
     assert compute_reward(cfg, big_ag, dg, big_info).shape == (5, 4)
+    contacts = jnp.zeros((5, 4)).at[1, 2].set(1.0)
+    big = compute_reward(sparse_c, big_ag, dg, {**big_info, "obstacle_contact": contacts})
+    assert big.shape == (5, 4) and float(big[1, 2]) == -5.0 and float(big[0, 0]) == -2.0
 
 
 def _with_goal_on_block(state):

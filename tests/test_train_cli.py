@@ -390,6 +390,18 @@ def test_critic_target_clip_follows_the_env_reward_range(tmp_path):
     assert spec(scenario="s2", collision_penalty=2.0).ddpg.reward_min == -4.0
 
 
+def test_resume_of_a_run_stored_before_a_field_existed_refuses_to_change_it(tmp_path):
+    """The committed S2 run's config.json predates collision_penalty: it was
+    trained with 0, so a resume that asks for another value is a change."""
+    run = tmp_path / "s2"
+    run.mkdir()
+    shutil.copy(ROOT / "benchmarks" / "trained" / "s2-sparse-2048envs" / "config.json", run)
+    stored = json.loads((run / "config.json").read_text())["spec"]["env_config"]
+    assert "collision_penalty" not in stored and "obstacle_clearance" not in stored
+    with pytest.raises(run_lib.RunError, match="collision_penalty 0.0 .stored. vs 1.0"):
+        run_lib.plan_run({"resume": str(run), "collision_penalty": 1.0}, backend="gpu")
+
+
 @pytest.mark.slow
 def test_fetch_smoke_run_on_cpu_writes_logs_and_a_checkpoint(tmp_path, jax_cache):
     run_dir = tmp_path / "fetch"
