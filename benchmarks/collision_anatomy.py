@@ -78,37 +78,21 @@ def record(env, act, episodes: int, seed: int):
     import jax
     import jax.numpy as jnp
 
+    from ddpg_jax.evaluation import unroll
+
     robot = np.flatnonzero(np.asarray(env._robot_geoms))
 
     def frame(state):
-        con = state.data._impl.contact
-        other = jnp.where(
-            con.geom1 == env._obstacle_geom,
-            con.geom2,
-            jnp.where(con.geom2 == env._obstacle_geom, con.geom1, -1),
-        )
-        touching = con.dist < 0
-        hits = jnp.stack([jnp.any(touching & (other == g), axis=-1) for g in robot], -1)
         o = state.obs["observation"]
         return (
-            hits,
+            jax.vmap(env.obstacle_touches)(state.data)[:, robot],
             state.metrics["collided"],
             state.metrics["obstacle_distance"],
             jnp.linalg.norm(o[:, 0:3] - o[:, 3:6], axis=-1),
         )
 
-    @jax.jit
-    def unroll(key):
-        state = jax.vmap(env.reset)(jax.random.split(key, episodes))
-
-        def step(state, _):
-            state = jax.vmap(env.step)(state, act(state.obs))
-            return state, frame(state)
-
-        _, frames = jax.lax.scan(step, state, None, length=env.episode_length)
-        return jax.tree.map(lambda f, rest: jnp.concatenate([f[None], rest]), frame(state), frames)
-
-    return jax.device_get(unroll(jax.random.PRNGKey(seed)))
+    run = jax.jit(lambda key: unroll(env, act, key, jnp.arange(episodes), record=frame)[1])
+    return jax.device_get(run(jax.random.PRNGKey(seed)))
 
 
 def main(argv=None):

@@ -107,7 +107,16 @@ def outcome_table(outcomes: dict[str, np.ndarray], has_obstacle: bool) -> dict:
 
 
 def policy_unroll(env, networks, actor_params, normalizer, key, index, record=None):
-    """Episodes ``index`` (E,) of the deterministic policy (no exploration noise).
+    """Episodes ``index`` (E,) of the deterministic policy (no exploration noise); see :func:`unroll`."""
+
+    def act(obs):
+        return networks.policy(actor_params, normalizer, obs["observation"], obs["desired_goal"])
+
+    return unroll(env, act, key, index, record)
+
+
+def unroll(env, act, key, index, record=None):
+    """Episodes ``index`` (E,) of a batched controller ``act(obs) -> (E, action_size)``.
 
     Episode i resets from ``fold_in(key, i)``, so it is the same episode
     whatever batch it runs in. Returns the final state and, if ``record`` is
@@ -118,9 +127,7 @@ def policy_unroll(env, networks, actor_params, normalizer, key, index, record=No
     state = jax.vmap(env.reset)(keys)
 
     def step(state, _):
-        obs = state.obs
-        action = networks.policy(actor_params, normalizer, obs["observation"], obs["desired_goal"])
-        state = jax.vmap(env.step)(state, action)
+        state = jax.vmap(env.step)(state, act(state.obs))
         return state, None if record is None else record(state)
 
     final, frames = jax.lax.scan(step, state, None, length=env.episode_length)

@@ -324,12 +324,22 @@ class FetchPickAndPlace:
         """1.0 if the obstacle touches any robot geom in this physics step."""
         if not self.config.has_obstacle:
             return jnp.zeros((), jnp.float32)
+        return jnp.any(self.obstacle_touches(data) & self._robot_geoms).astype(jnp.float32)
+
+    def obstacle_touches(self, data) -> jnp.ndarray:
+        """(ngeom,) bool: geom g is in penetrating contact with the obstacle.
+
+        The one definition of touching the obstacle: the collision flag is its
+        "any robot geom", benchmarks/collision_anatomy.py its per-geom view.
+        """
         con = data._impl.contact
-        g1, g2 = con.geom1, con.geom2
-        robot = ((g1 == self._obstacle_geom) & self._robot_geoms[jnp.maximum(g2, 0)]) | (
-            (g2 == self._obstacle_geom) & self._robot_geoms[jnp.maximum(g1, 0)]
+        other = jnp.where(
+            con.geom1 == self._obstacle_geom,
+            con.geom2,
+            jnp.where(con.geom2 == self._obstacle_geom, con.geom1, -1),
         )
-        return jnp.any(robot & (con.dist < 0)).astype(jnp.float32)
+        geoms = jnp.arange(self._robot_geoms.shape[0])
+        return jnp.any((con.dist < 0)[:, None] & (other[:, None] == geoms), axis=0)
 
     def _observe(self, data, obstacle, goal, contact):
         """The reference's 25-D observation (+ 9 obstacle features in S2) and reward info."""
