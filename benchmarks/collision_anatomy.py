@@ -108,15 +108,14 @@ def main(argv=None):
 
     import mujoco
 
+    from benchmarks.expert_rates import expert_controller
     from ddpg_jax import run as run_lib
     from ddpg_jax.training import networks_for
-    from mjx_fetch import EnvConfig, FetchPickAndPlace, expert_action
+    from mjx_fetch import EnvConfig, FetchPickAndPlace
 
     if args.expert:
         env = FetchPickAndPlace(EnvConfig(scenario="s2"))
-
-        def act(obs):
-            return expert_action(obs["observation"], obs["desired_goal"], env.action_size)
+        act = expert_controller(env)
     else:
         try:
             policy = run_lib.load_policy(args.run)

@@ -21,26 +21,23 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from ddpg_jax.evaluation import unroll  # noqa: E402
 from mjx_fetch import EnvConfig, FetchPickAndPlace, expert_action  # noqa: E402
 from mjx_fetch.config import PHYSICS_VARIANTS as VARIANTS  # noqa: E402
 
 
+def expert_controller(env: FetchPickAndPlace):
+    """The scripted expert as a batched ``act(obs)`` for ``evaluation.unroll``."""
+    return lambda obs: expert_action(obs["observation"], obs["desired_goal"], env.action_size)
+
+
 def make_expert_rollout(env: FetchPickAndPlace, num_envs: int):
-    @jax.jit
-    def rollout(key):
-        state = jax.vmap(env.reset)(jax.random.split(key, num_envs))
-
-        def body(state, _):
-            a = expert_action(state.obs["observation"], state.obs["desired_goal"], env.action_size)
-            return jax.vmap(env.step)(state, a), None
-
-        state, _ = jax.lax.scan(body, state, None, length=env.episode_length)
-        return state.metrics
-
-    return rollout
+    index = jnp.arange(num_envs)
+    return jax.jit(lambda key: unroll(env, expert_controller(env), key, index)[0].metrics)
 
 
 def mjx_rates(config: EnvConfig, episodes: int, seed: int) -> dict:
