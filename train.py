@@ -94,7 +94,8 @@ ENV_HELP = {
     ),
     "collision_penalty": (
         float,
-        "S2, not in the paper: reward -C for each step the obstacle touches the robot (0: off)",
+        "S2, not in the paper: reward -C for each step the obstacle touches the robot (0: off) "
+        "[default preset: 1, paper: 0]",
     ),
     "distance_threshold": (float, "success radius around the target (m)"),
     "obstacle_threshold": (float, "sparse S2 penalty when the obstacle is nearer than this (m)"),

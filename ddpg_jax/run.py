@@ -58,6 +58,10 @@ from ddpg_jax.training import make_train_epoch as _make_train_epoch
 ENV_NAMES = ("fetch", "point")
 PRESET_NAMES = ("default", "paper")
 DEFAULT_EPOCHS = 100  # the default preset; the paper preset: its 5·10^6 env steps
+# EnvConfig values a preset sets for S2 unless given: the default preset charges
+# each step of obstacle contact (not in the paper; benchmarks/NOTES.md, v8: at
+# equal env steps it cut collisions from 32% to 9%); the paper preset keeps eq. 1/2.
+PRESET_S2_ENV = {"default": {"collision_penalty": 1.0}, "paper": {}}
 POINT_ENV_FIELDS = ("episode_length",)  # what the CLI may set on PointReach
 RUN_MARKERS = ("config.json", "metrics.csv", "checkpoints", "tb")
 DEFAULT_JAX_CACHE = "~/.cache/mjx_fetch_her/jax"
@@ -205,6 +209,8 @@ def build_spec(options: Mapping[str, Any], base: RunSpec | None = None) -> RunSp
             raise RunError(f"{_flag(name)} applies to --env fetch only")
     same_env = base is not None and base.env == env_name
     env_values = {**(base.env_config if same_env else {}), **env_options}
+    if base is None and env_name == "fetch" and env_values.get("scenario") == "s2":
+        env_values = {**PRESET_S2_ENV[preset_name], **env_values}
     if env_name == "fetch":
         EnvConfig = _import_mjx_fetch().EnvConfig
         try:

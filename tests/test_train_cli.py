@@ -376,7 +376,7 @@ def test_critic_target_clip_follows_the_env_reward_range(tmp_path):
     def spec(**options):
         return run_lib.plan_run({**options, "run_dir": str(tmp_path / "r")}, backend="gpu").spec
 
-    s2 = spec(scenario="s2", gamma=0.98)
+    s2 = spec(scenario="s2", gamma=0.98, collision_penalty=0.0)  # eq. 1 alone
     assert (s2.ddpg.reward_min, s2.ddpg.reward_max) == (-2.0, 0.0)
     low, high = s2.ddpg.target_bounds(s2.episode_length)
     assert low == pytest.approx(-2.0 / 0.02) and high == 0.0
@@ -386,8 +386,23 @@ def test_critic_target_clip_follows_the_env_reward_range(tmp_path):
     assert dense.ddpg.reward_min is None and dense.ddpg.reward_max == 0.0
     literal = spec(scenario="s2", reward="dense", dense_obstacle_term="literal")
     assert literal.ddpg.reward_min is None and literal.ddpg.reward_max is None
-    assert spec(scenario="s2", reward_min=-3.0).ddpg.reward_min == -3.0  # explicit wins
+    assert spec(scenario="s2", reward_min=-5.0).ddpg.reward_min == -5.0  # explicit wins
     assert spec(scenario="s2", collision_penalty=2.0).ddpg.reward_min == -4.0
+
+
+def test_the_default_preset_charges_obstacle_contact_in_s2_only(tmp_path):
+    def spec(**options):
+        return run_lib.plan_run({**options, "run_dir": str(tmp_path / "r")}, backend="gpu").spec
+
+    s2 = spec(scenario="s2")
+    assert s2.env_config["collision_penalty"] == 1.0 and s2.ddpg.reward_min == -3.0
+    assert spec(scenario="s2", reward="dense").env_config["collision_penalty"] == 1.0
+    assert spec(scenario="s2", preset="paper").env_config["collision_penalty"] == 0.0
+    assert spec(scenario="s2", collision_penalty=0.0).env_config["collision_penalty"] == 0.0
+    assert spec(scenario="s1").env_config["collision_penalty"] == 0.0  # nothing to touch
+    assert "[default preset: 1, paper: 0]" in " ".join(
+        train_cli.build_parser().format_help().split()
+    )
 
 
 def test_resume_of_a_run_stored_before_a_field_existed_refuses_to_change_it(tmp_path):
