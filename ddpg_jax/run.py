@@ -190,8 +190,9 @@ def reward_bounds(env: str, env_config) -> dict:
 def build_spec(options: Mapping[str, Any], base: RunSpec | None = None) -> RunSpec:
     """RunSpec from options by field name (EnvConfig, DDPGConfig and RUN_FIELDS).
 
-    Without ``base``: the preset's values with the options on top, reward
-    bounds from the env unless given. With ``base`` (a stored run): its values
+    Without ``base``: the preset's values (DDPG, and PRESET_S2_ENV's for an
+    S2 fetch env) with the options on top, reward bounds from the env unless
+    given. With ``base`` (a stored run): its values
     with the options on top.
     """
     env_name = options.get("env", base.env if base else "fetch")
