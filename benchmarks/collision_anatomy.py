@@ -34,6 +34,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import mjx_fetch  # noqa: E402, F401  (XLA's CPU flags, before JAX starts)
 
 HELD_DISTANCE = 0.03  # grip site to block centre (m): the block is between the fingers
+SPAWN_NEAR = 0.05  # R_o at reset (m) below which a collision may be unavoidable
 
 
 def anatomy(hits, collided, r_o, grip_block, names) -> dict:
@@ -60,6 +61,7 @@ def anatomy(hits, collided, r_o, grip_block, names) -> dict:
         for g in np.flatnonzero(hits[:, e].any(axis=0)):
             touched[names[g]] += 1
     spawn = np.asarray(r_o[0])
+    near = spawn < SPAWN_NEAR
     quartiles = np.percentile(steps, [25, 50, 75]).tolist() if steps else None
     return {
         "episodes": episodes,
@@ -70,6 +72,12 @@ def anatomy(hits, collided, r_o, grip_block, names) -> dict:
         "held_at_collision": float(np.mean(held)) if held else None,
         "median_min_r_o_before": float(np.median(r_min)) if r_min else None,
         "spawn_r_o_below": {f"{d:.2f}": float(np.mean(spawn < d)) for d in (0.02, 0.05, 0.1)},
+        # The spawn floor: how many collisions started near the obstacle, and
+        # the collision rate of the episodes that did not.
+        "collided_spawned_near": int(np.sum(collided[-1] & near)),
+        "collision_rate_spawned_far": (
+            float(np.mean(collided[-1][~near])) if np.any(~near) else None
+        ),
     }
 
 

@@ -194,3 +194,5 @@ def test_collision_anatomy_summarises_hand_built_episodes():
     assert a["held_at_collision"] == 0.5
     assert a["median_min_r_o_before"] == pytest.approx((0.1 + 0.04) / 2)  # steps before the hit
     assert a["spawn_r_o_below"] == pytest.approx({"0.02": 0.0, "0.05": 1 / 3, "0.10": 1 / 3})
+    assert a["collided_spawned_near"] == 1  # episode 2 starts 4 cm away
+    assert a["collision_rate_spawned_far"] == 0.5  # episodes 0 and 1: one of them collides
