@@ -783,7 +783,9 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
     spec, cfg, run_dir = setup.spec, setup.spec.ddpg, setup.run_dir
     if setup.notice:
         events.message(setup.notice)
-    events.message(f"building the {spec.name} env ...")
+    penalty = spec.env_config.get("collision_penalty", 0.0) if spec.env == "fetch" else 0.0
+    extra = f" (reward: collision penalty {penalty:g} per contact step, not in the paper)"
+    events.message(f"building the {spec.name} env{extra if penalty else ''} ...")
     env = make_env(spec)
     length = env.episode_length
     stored_config = read_run_config(run_dir) if setup.resume else None

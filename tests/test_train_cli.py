@@ -461,6 +461,8 @@ def test_fetch_s2_dense_run_on_cpu_trains_with_the_obstacle_and_the_dense_reward
     config = json.loads((run_dir / "config.json").read_text())
     env = config["spec"]["env_config"]
     assert (env["scenario"], env["reward"]) == ("s2", "dense")
+    assert env["collision_penalty"] == 1.0  # the default preset's, and it says so
+    assert "collision penalty 1 per contact step" in out
     assert config["env_sizes"]["observation_size"] == 25 + 9  # the S2 layout
     # eq. 2 is unbounded below: the critic target is clipped above only.
     ddpg = config["spec"]["ddpg"]
