@@ -196,3 +196,15 @@ def test_collision_anatomy_summarises_hand_built_episodes():
     assert a["spawn_r_o_below"] == pytest.approx({"0.02": 0.0, "0.05": 1 / 3, "0.10": 1 / 3})
     assert a["collided_spawned_near"] == 1  # episode 2 starts 4 cm away
     assert a["collision_rate_spawned_far"] == 0.5  # episodes 0 and 1: one of them collides
+
+
+def test_spawn_contacts_summarises_hand_built_episodes():
+    from benchmarks.spawn_contacts import summarise
+
+    collided = np.zeros((4, 4))  # (steps + 1, E): reset, then 3 steps
+    collided[1:, 0] = 1.0  # in contact from step 1
+    collided[3:, 1] = 1.0  # reaches the obstacle at step 3
+    s = summarise(collided, np.array([-0.01, 0.015, 0.2, 0.0]))
+    assert s["episodes"] == 4
+    assert s["collided_after_step"] == [0.25, 0.25, 0.5]
+    assert s["spawn_r_o_at_most_0"] == 0.5 and s["spawn_r_o_below_0.02"] == 0.75

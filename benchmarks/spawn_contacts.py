@@ -1,0 +1,93 @@
+"""How many S2 episodes collide in their first steps whatever the policy does.
+
+    python benchmarks/spawn_contacts.py --clearances 0 0.03 0.05 --episodes 1024
+
+For each ``EnvConfig.obstacle_clearance`` it resets fresh S2 episodes on the
+default physics (episode i from ``fold_in(PRNGKey(seed), i)``, the same
+episodes for every clearance) and steps the zero action for ``--steps``
+control steps. It reports the share of episodes collided after each step
+and the spawn's R_o (grip site to the obstacle's surface). The collision flag
+checks every substep, so a contact present at the first substep of step 1 is
+latched whatever the action: that share is a floor under any policy's
+collision rate.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+import mjx_fetch  # noqa: E402, F401  (XLA's CPU flags, before JAX starts)
+
+
+def summarise(collided, spawn_r_o) -> dict:
+    """collided: (steps + 1, E), the latched flag from reset on; spawn_r_o: (E,) in m."""
+    collided, spawn_r_o = np.asarray(collided) > 0, np.asarray(spawn_r_o)
+    return {
+        "episodes": int(collided.shape[1]),
+        "collided_after_step": [float(c) for c in collided[1:].mean(axis=1)],
+        "spawn_r_o_at_most_0": float(np.mean(spawn_r_o <= 0)),
+        "spawn_r_o_below_0.02": float(np.mean(spawn_r_o < 0.02)),
+    }
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--clearances", type=float, nargs="+", default=[0.0, 0.03, 0.05])
+    p.add_argument("--episodes", type=int, default=1024)
+    p.add_argument("--steps", type=int, default=3)
+    p.add_argument("--seed", type=int, default=7)
+    args = p.parse_args(argv)
+    if args.episodes < 1 or args.steps < 1:
+        p.error("--episodes and --steps must be positive")
+
+    import jax
+    import jax.numpy as jnp
+
+    from ddpg_jax.evaluation import unroll
+    from mjx_fetch import EnvConfig, FetchPickAndPlace
+
+    rows = []
+    for clearance in args.clearances:
+        try:
+            config = EnvConfig(
+                scenario="s2", obstacle_clearance=clearance, episode_length=args.steps
+            )
+        except ValueError as e:
+            p.error(str(e))
+        env = FetchPickAndPlace(config)
+
+        def zero(obs, env=env):
+            return jnp.zeros((obs["observation"].shape[0], env.action_size))
+
+        def frame(state):
+            return state.metrics["collided"], state.metrics["obstacle_distance"]
+
+        run = jax.jit(
+            lambda key, env=env, zero=zero: unroll(
+                env, zero, key, jnp.arange(args.episodes), record=frame
+            )[1]
+        )
+        collided, r_o = jax.device_get(run(jax.random.PRNGKey(args.seed)))
+        row = {"obstacle_clearance": clearance, **summarise(collided, r_o[0])}
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+
+    print(
+        "\n| obstacle_clearance | "
+        + " | ".join(f"collided after step {t + 1}" for t in range(args.steps))
+        + " |"
+    )
+    print("|---|" + "---|" * args.steps)
+    for row in rows:
+        cells = " | ".join(f"{100 * c:.2f}%" for c in row["collided_after_step"])
+        print(f"| {row['obstacle_clearance']:g} m | {cells} |")
+
+
+if __name__ == "__main__":
+    main()
