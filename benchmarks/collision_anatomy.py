@@ -118,6 +118,7 @@ def main(argv=None):
 
     from benchmarks.expert_rates import expert_controller
     from ddpg_jax import run as run_lib
+    from ddpg_jax.evaluation import policy_controller
     from ddpg_jax.training import networks_for
     from mjx_fetch import EnvConfig, FetchPickAndPlace
 
@@ -133,11 +134,7 @@ def main(argv=None):
         if not env.config.has_obstacle:
             p.error(f"{args.run} is an S1 run: there is no obstacle to hit")
         networks = networks_for(env, policy.spec.ddpg)
-
-        def act(obs):
-            return networks.policy(
-                policy.actor_params, policy.normalizer, obs["observation"], obs["desired_goal"]
-            )
+        act = policy_controller(networks, policy.actor_params, policy.normalizer)
 
     names = [
         mujoco.mj_id2name(env.mj_model, mujoco.mjtObj.mjOBJ_GEOM, int(g))

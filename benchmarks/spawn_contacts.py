@@ -1,4 +1,4 @@
-"""How many S2 episodes collide in their first steps whatever the policy does.
+"""How many S2 episodes collide in their first steps under the zero action.
 
     python benchmarks/spawn_contacts.py --clearances 0 0.03 0.05 --episodes 1024
 
@@ -8,8 +8,9 @@ episodes for every clearance) and steps the zero action for ``--steps``
 control steps. It reports the share of episodes collided after each step
 and the spawn's R_o (grip site to the obstacle's surface). The collision flag
 checks every substep, so a contact present at the first substep of step 1 is
-latched whatever the action: that share is a floor under any policy's
-collision rate.
+latched whatever the action: the share collided after step 1 is close to a
+floor under any policy's collision rate (a contact the moving obstacle makes
+later in that step might be dodged).
 """
 
 from __future__ import annotations
@@ -36,6 +37,13 @@ def summarise(collided, spawn_r_o) -> dict:
     }
 
 
+def zero_controller(env):
+    """The zero action as a batched ``act(obs)`` for ``evaluation.unroll``."""
+    import jax.numpy as jnp
+
+    return lambda obs: jnp.zeros((obs["observation"].shape[0], env.action_size))
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--clearances", type=float, nargs="+", default=[0.0, 0.03, 0.05])
@@ -46,10 +54,7 @@ def main(argv=None):
     if args.episodes < 1 or args.steps < 1:
         p.error("--episodes and --steps must be positive")
 
-    import jax
-    import jax.numpy as jnp
-
-    from ddpg_jax.evaluation import unroll
+    from benchmarks.collision_anatomy import record
     from mjx_fetch import EnvConfig, FetchPickAndPlace
 
     rows = []
@@ -61,19 +66,7 @@ def main(argv=None):
         except ValueError as e:
             p.error(str(e))
         env = FetchPickAndPlace(config)
-
-        def zero(obs, env=env):
-            return jnp.zeros((obs["observation"].shape[0], env.action_size))
-
-        def frame(state):
-            return state.metrics["collided"], state.metrics["obstacle_distance"]
-
-        run = jax.jit(
-            lambda key, env=env, zero=zero: unroll(
-                env, zero, key, jnp.arange(args.episodes), record=frame
-            )[1]
-        )
-        collided, r_o = jax.device_get(run(jax.random.PRNGKey(args.seed)))
+        _, collided, r_o, _ = record(env, zero_controller(env), args.episodes, args.seed)
         row = {"obstacle_clearance": clearance, **summarise(collided, r_o[0])}
         rows.append(row)
         print(json.dumps(row), flush=True)

@@ -106,13 +106,18 @@ def outcome_table(outcomes: dict[str, np.ndarray], has_obstacle: bool) -> dict:
 # ------------------------------------------------------------ the unroll
 
 
-def policy_unroll(env, networks, actor_params, normalizer, key, index, record=None):
-    """Episodes ``index`` (E,) of the deterministic policy (no exploration noise); see :func:`unroll`."""
+def policy_controller(networks, actor_params, normalizer):
+    """The deterministic policy (no exploration noise) as a batched ``act(obs)`` for :func:`unroll`."""
 
     def act(obs):
         return networks.policy(actor_params, normalizer, obs["observation"], obs["desired_goal"])
 
-    return unroll(env, act, key, index, record)
+    return act
+
+
+def policy_unroll(env, networks, actor_params, normalizer, key, index, record=None):
+    """Episodes ``index`` (E,) of the deterministic policy; see :func:`unroll`."""
+    return unroll(env, policy_controller(networks, actor_params, normalizer), key, index, record)
 
 
 def unroll(env, act, key, index, record=None):
