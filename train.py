@@ -200,6 +200,13 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="store the replay buffer in each checkpoint (exact resume)",
     )
+    run.add_argument(
+        "--save-buffer-at-stop",
+        action="store_true",
+        help="store the replay buffer only in the last checkpoint this command writes "
+        "(--time-limit, Ctrl-C or the final epoch): an exact --resume at one buffer write "
+        "per piece; not stored in the run, pass it to each piece",
+    )
     run.add_argument("--keep-checkpoints", type=parse_int, help="checkpoints kept [3]")
     run.add_argument(
         "--jax-cache-dir",

@@ -110,6 +110,13 @@ def main(argv=None):
         help="S2 obstacle radii to try with each height range",
     )
     p.add_argument(
+        "--obstacle-clearance",
+        type=float,
+        nargs="+",
+        default=[EnvConfig.obstacle_clearance],
+        help="S2 spawn clearances (EnvConfig.obstacle_clearance, m) to try with each of the above",
+    )
+    p.add_argument(
         "--timestep", type=float, help="physics timestep override (s), as EnvConfig.timestep"
     )
     p.add_argument(
@@ -129,15 +136,18 @@ def main(argv=None):
         print(rows[-1], flush=True)
     for z in args.obstacle_z or [EnvConfig.obstacle_z_range]:
         for radius in args.obstacle_radius:
-            cfg = EnvConfig(
-                scenario="s2",
-                obstacle_z_range=tuple(z),
-                obstacle_radius=radius,
-                **physics,
-            )
-            row = mjx_rates(cfg, args.episodes, args.seed)
-            rows.append({**row, "obstacle_z": cfg.obstacle_z_range, "radius": radius})
-            print(rows[-1], flush=True)
+            for clearance in args.obstacle_clearance:
+                cfg = EnvConfig(
+                    scenario="s2",
+                    obstacle_z_range=tuple(z),
+                    obstacle_radius=radius,
+                    obstacle_clearance=clearance,
+                    **physics,
+                )
+                row = mjx_rates(cfg, args.episodes, args.seed)
+                extra = {"obstacle_z": cfg.obstacle_z_range, "radius": radius}
+                rows.append({**row, **extra, "clearance": clearance})
+                print(rows[-1], flush=True)
     if args.reference_episodes > 0:
         rows.append(reference_rate(args.reference_episodes, args.workers))
         print(rows[-1], flush=True)
@@ -149,7 +159,11 @@ def main(argv=None):
     for r in rows:
         col = f"{100 * r['collided']:.1f}" if "collided" in r else "-"
         fail = f"{100 * r['failed_to_reach']:.1f}" if "failed_to_reach" in r else "-"
-        extra = f" (z {r['obstacle_z']}, r {r['radius']})" if "obstacle_z" in r else ""
+        extra = (
+            f" (z {r['obstacle_z']}, r {r['radius']}, clearance {r['clearance']})"
+            if "obstacle_z" in r
+            else ""
+        )
         print(
             f"| {r['backend']} | {r['scenario']}{extra} | {r['episodes']} | "
             f"{100 * r['success']:.1f} | {col} | {fail} |"

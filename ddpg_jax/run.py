@@ -308,6 +308,10 @@ class Setup:
     # Stop (checkpointed, resumable) after the epoch that ends past this many
     # seconds of this process's wall clock, compile included; None: no limit.
     time_limit: float | None = None
+    # Store the replay buffer in the last checkpoint this process writes (time
+    # limit, signal or final epoch) even without spec.save_buffer: pieces of a
+    # run resume exactly at one buffer write each.
+    buffer_at_stop: bool = False
     devices: int = 1  # local devices the envs and the buffer are spread over (data parallel)
 
 
@@ -344,8 +348,8 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
 
     Besides EnvConfig, DDPGConfig and RUN_FIELDS fields, options may hold
     run_dir, resume (True or a run directory), allow_slow_cpu,
-    keep_checkpoints, jax_cache_dir, debug_nan_epoch, time_limit and devices (default:
-    all local devices).
+    keep_checkpoints, jax_cache_dir, debug_nan_epoch, time_limit, save_buffer_at_stop
+    and devices (default: all local devices).
     """
     options = dict(options)
     backend = backend or jax.default_backend()
@@ -357,6 +361,7 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
         jax_cache_dir=resolve_jax_cache_dir(options.pop("jax_cache_dir", None)),
         debug_nan_epoch=options.pop("debug_nan_epoch", None),
         time_limit=options.pop("time_limit", None),
+        buffer_at_stop=bool(options.pop("save_buffer_at_stop", False)),
     )
     devices = _check_devices(options.pop("devices", None))
     limit = control["time_limit"]
@@ -744,7 +749,8 @@ def _restore(
         ) from None
     if not meta.get("has_buffer"):
         events.message(
-            "warning: the checkpoint holds no replay buffer (run without --save-buffer): "
+            "warning: the checkpoint holds no replay buffer (saved without --save-buffer or "
+            "--save-buffer-at-stop): "
             "resuming with an empty one, so the run will not match an uninterrupted one"
         )
     return ts, float(meta.get("wall_time", 0.0))
@@ -898,7 +904,15 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
                 **{f"test/{k}": float(v) for k, v in test.items()},
             }
             meta = {k: record[k] for k in ("epoch", "env_steps", "wall_time")}
-            checkpointer.save(epoch, ts, meta, save_buffer=spec.save_buffer)
+            elapsed = time.perf_counter() - process_start
+            time_up = (
+                setup.time_limit is not None and elapsed >= setup.time_limit and epoch < spec.epochs
+            )
+            # (A signal that arrives during this save stops the run after it,
+            # with the buffer only if this was already the last epoch.)
+            last = stop.requested or time_up or epoch == spec.epochs
+            with_buffer = spec.save_buffer or (setup.buffer_at_stop and last)
+            checkpointer.save(epoch, ts, meta, save_buffer=with_buffer)
             csv_log.append(record)
             tb.write(record)
             result.records.append(record)
@@ -907,8 +921,7 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
             if stop.requested:
                 result.stopped_by = stop.signum
                 break
-            elapsed = time.perf_counter() - process_start
-            if setup.time_limit is not None and elapsed >= setup.time_limit and epoch < spec.epochs:
+            if time_up:
                 result.time_limit_reached = True
                 break
     return result

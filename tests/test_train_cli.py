@@ -322,7 +322,7 @@ def test_every_ddpg_config_field_has_a_documented_flag():
     for name in run_lib.DDPG_FIELDS:
         assert "--" + name.replace("_", "-") in text, name
     for flag in ("--scenario", "--reward", "--num-envs", "--epochs", "--preset", "--seed",
-                 "--run-dir", "--resume", "--save-buffer", "--eval-episodes", "--episode-length",
+                 "--run-dir", "--resume", "--save-buffer", "--save-buffer-at-stop", "--eval-episodes", "--episode-length",
                  "--action-mode", "--dense-obstacle-term", "--c1", "--c2", "--c3",
                  "--allow-slow-cpu", "--jax-cache-dir", "--batches-per-cycle",
                  "--cycles-per-epoch"):  # fmt: skip
@@ -473,6 +473,11 @@ def test_fetch_s2_dense_run_on_cpu_trains_with_the_obstacle_and_the_dense_reward
     assert checkpoint_epochs(run_dir) == [1]
 
 
+def checkpoint_buffers(run_dir: Path) -> dict[int, bool]:
+    with Checkpointer(run_dir / "checkpoints") as ckpt:
+        return {e: ckpt.read_meta(e)["has_buffer"] for e in ckpt.epochs()}
+
+
 def test_time_limit_stops_after_an_epoch_and_resume_finishes(tmp_path, jax_cache):
     run_dir = tmp_path / "limited"
     code, out, err = cli(*POINT, "--epochs", 3, "--time-limit", 1e-3, "--run-dir", run_dir,
@@ -482,7 +487,24 @@ def test_time_limit_stops_after_an_epoch_and_resume_finishes(tmp_path, jax_cache
     assert [int(r["epoch"]) for r in read_metrics_csv(run_dir / "metrics.csv")] == [1]
     code, out, err = cli("--resume", run_dir, "--epochs", 3, cache=jax_cache)
     assert code == 0, err
+    assert "resuming with an empty one" in out
     assert [int(r["epoch"]) for r in read_metrics_csv(run_dir / "metrics.csv")] == [1, 2, 3]
+
+
+def test_buffer_saved_at_stop_makes_time_limited_pieces_exact(runs, tmp_path, jax_cache):
+    """--save-buffer-at-stop: only the piece's last checkpoint holds the buffer,
+    and the pieces reproduce the straight --save-buffer run bit for bit."""
+    run_dir = tmp_path / "pieces"
+    code, out, err = cli(*POINT, "--epochs", 4, "--time-limit", 1e-3, "--save-buffer-at-stop",
+                         "--run-dir", run_dir, cache=jax_cache)  # fmt: skip
+    assert code == 0 and "time limit reached after epoch 1 of 4" in out, err
+    assert checkpoint_buffers(run_dir) == {1: True}
+    code, out, err = cli("--resume", run_dir, "--save-buffer-at-stop", cache=jax_cache)
+    assert code == 0, err
+    assert "empty" not in out
+    assert checkpoint_buffers(run_dir) == {2: False, 3: False, 4: True}  # 4: the final epoch
+    straight = read_metrics_csv(runs["straight_dir"] / "metrics.csv")
+    assert without_timing(read_metrics_csv(run_dir / "metrics.csv")) == without_timing(straight)
 
 
 @pytest.mark.parametrize("value", ["0", "-5", "abc"])
