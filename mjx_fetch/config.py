@@ -56,9 +56,12 @@ class EnvConfig:
     obstacle_z_range: tuple[float, float] = (0.42, 0.55)
     obstacle_speed_range: tuple[float, float] = (0.10, 0.30)  # m/s
     # At reset the obstacle's surface is at least this far from the grip site
-    # (its position redrawn until so). 0: anywhere in its ranges, where 2.3%
-    # of episodes start within 2 cm of the gripper (collision_anatomy.py).
-    obstacle_clearance: float = 0.0
+    # (its position redrawn until so). 0: anywhere in its ranges, where 2.25%
+    # of episodes collide in the first control step whatever the policy does
+    # (benchmarks/spawn_contacts.py: the obstacle starts touching the
+    # gripper); 0.03 m leaves none, and the expert's collision rate moves
+    # from 38.4% to 36.6% (expert_rates.py, 1024 episodes).
+    obstacle_clearance: float = 0.03
     obstacle_radius: float | None = None  # sphere radius; None keeps the XML's 0.03
 
     # Physics. control_dt / timestep substeps per action. The defaults are the

@@ -272,7 +272,7 @@ class FetchPickAndPlace:
             return jnp.stack([x, y, z])
 
         pos = draw(kx, ky, kz)
-        if c.obstacle_clearance > 0:  # static: the default draws exactly as before
+        if c.obstacle_clearance > 0:  # static: clearance 0 draws exactly as before the option
 
             def too_close(carry):
                 _, p = carry

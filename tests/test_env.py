@@ -132,9 +132,9 @@ def test_obstacle_clearance_redraws_spawns_near_the_gripper():
     assert (np.abs(pos[:, 0] - g[0]) <= c.obstacle_x_range + 1e-6).all()
     assert ((pos[:, 1] >= lo) & (pos[:, 1] <= hi)).all()
     assert ((pos[:, 2] >= c.obstacle_z_range[0]) & (pos[:, 2] <= c.obstacle_z_range[1])).all()
-    # The default (no clearance) draws exactly what it drew before the option.
+    # No clearance draws exactly what it drew before the option.
     keys = jax.random.split(jax.random.PRNGKey(7), 4000)
-    default = FetchPickAndPlace(EnvConfig(scenario="s2"))
+    default = FetchPickAndPlace(EnvConfig(scenario="s2", obstacle_clearance=0.0))
     kx, ky, kz = jax.random.split(keys[0], 5)[:3]
     x = g[0] + jax.random.uniform(kx, minval=-c.obstacle_x_range, maxval=c.obstacle_x_range)
     y = jax.random.uniform(ky, minval=lo, maxval=hi)
