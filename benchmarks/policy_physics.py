@@ -1,14 +1,17 @@
-"""A trained policy on other physics settings: how much does its success depend on them?
+"""A trained policy on other env settings: how much does its success depend on them?
 
-Evaluates a run's last checkpoint on the env it was trained on and on the
-same env with other physics settings: other timesteps (substeps = control
-dt / timestep) or the named variants of physics_variants.py (timestep and
-solver iterations), the same fresh episodes for each.
+Evaluates a run's last checkpoint on the same env with other physics
+settings: other timesteps (substeps = control dt / timestep) or the named
+variants of physics_variants.py (timestep and solver iterations); or, for an
+S2 run, with other obstacle spawn clearances (EnvConfig.obstacle_clearance).
+The same fresh episodes for each.
 
     python benchmarks/policy_physics.py --run benchmarks/trained/s1-sparse-2048envs \
         --timesteps 0.005 0.008 --episodes 256
     python benchmarks/policy_physics.py --run benchmarks/trained/s1-sparse-2048envs \
         --variants xml iter3/ls6 --episodes 256
+    python benchmarks/policy_physics.py --run benchmarks/trained/s2-sparse-penalty1-2048envs \
+        --clearances 0 0.03 --episodes 512
 """
 
 from __future__ import annotations
@@ -34,19 +37,28 @@ def main(argv=None):
     which.add_argument(
         "--variants", nargs="+", choices=list(VARIANTS), help="physics_variants.py's variants"
     )
+    which.add_argument(
+        "--clearances", type=float, nargs="+", help="S2: obstacle spawn clearances (m)"
+    )
     p.add_argument("--episodes", type=int, default=256)
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args(argv)
     if args.variants:
         settings = [(name, VARIANTS[name]) for name in args.variants]
+    elif args.clearances:
+        settings = [(f"clearance {c}", {"obstacle_clearance": c}) for c in args.clearances]
     else:
         settings = [(f"timestep {t}", {"timestep": t}) for t in args.timesteps or (0.005, 0.008)]
     if args.episodes < 1 or any(t <= 0 for t in args.timesteps or ()):
         p.error("--episodes and --timesteps must be positive")
+    if any(c < 0 for c in args.clearances or ()):
+        p.error("--clearances must be >= 0")
     try:
         policy = run_lib.load_policy(args.run)
     except run_lib.RunError as e:
         p.error(str(e))
+    if args.clearances and not policy.spec.has_obstacle:
+        p.error(f"--clearances: {args.run} is an S1 run, without an obstacle")
     rows = []
     for name, overrides in settings:
         spec = dataclasses.replace(policy.spec, env_config={**policy.spec.env_config, **overrides})
@@ -59,6 +71,7 @@ def main(argv=None):
                 "substeps": variant.env.n_substeps,
                 "success_percent": r["success"]["percent"],
                 "success_ci95": r["success"]["ci95"],
+                "collision_percent": r["collision"]["percent"] if r["collision"] else None,
                 "mean_final_distance": r["mean_final_distance"],
                 "eval_seconds": round(r["eval_seconds"], 1),
                 "compile_seconds": round(r["compile_seconds"], 1),
@@ -66,14 +79,17 @@ def main(argv=None):
         )
         print(json.dumps(rows[-1]), flush=True)
     print(
-        "\n| physics | substeps | episodes | success % [95% CI] | mean final distance (m) | unroll s |"
+        "\n| setting | substeps | episodes | success % [95% CI] | collision % "
+        "| mean final distance (m) | unroll s |"
     )
-    print("|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|")
     for r in rows:
         lo, hi = r["success_ci95"]
+        collision = "-" if r["collision_percent"] is None else f"{r['collision_percent']:.1f}"
         print(
             f"| {r['physics']} | {r['substeps']} | {args.episodes} | {r['success_percent']:.1f} "
-            f"[{lo:.1f}, {hi:.1f}] | {r['mean_final_distance']:.4f} | {r['eval_seconds']} |"
+            f"[{lo:.1f}, {hi:.1f}] | {collision} | {r['mean_final_distance']:.4f} "
+            f"| {r['eval_seconds']} |"
         )
 
 

@@ -104,6 +104,8 @@ def test_sweep_runs_train_py_and_keeps_going_past_a_bad_case(tmp_path):
         ("", ["--timesteps", "-0.01"], "must be positive"),
         ("", ["--timesteps", "0.008", "--variants", "xml"], "not allowed with"),
         ("", ["--variants", "dt0.009"], "invalid choice"),
+        ("", ["--clearances", "-0.01"], "must be >= 0"),
+        ("", ["--clearances", "0", "--timesteps", "0.008"], "not allowed with"),
         ("missing", [], "no such run directory"),
         ("", [], "holds no run"),  # a directory without a run
     ],
