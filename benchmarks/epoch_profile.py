@@ -73,6 +73,7 @@ def profile(env_config: EnvConfig, config, repeats: int) -> dict:
         "episode_length": t,
         "n_batches": config.n_batches,
         "batch_size": config.batch_size,
+        "compute_dtype": config.compute_dtype,
         "epoch_compile_s": epoch_compile,
         **derive(
             n * t / physics["env_steps_per_s"],
@@ -122,7 +123,7 @@ def print_table(r: dict) -> None:
     cycle = r["cycle_s"]
     print(
         f"\n{r['device']}, {r['scenario']}, {r['num_envs']} envs x T={r['episode_length']}, "
-        f"{r['n_batches']} updates of batch {r['batch_size']} per cycle; "
+        f"{r['n_batches']} updates of batch {r['batch_size']} ({r['compute_dtype']}) per cycle; "
         f"epoch compile {r['epoch_compile_s']:.1f} s"
     )
     print("| term | s per cycle | share of the cycle |")
@@ -155,6 +156,11 @@ def main(argv=None):
     p.add_argument("--buffer-size", type=int, help="transitions [preset's]")
     p.add_argument("--n-cycles", type=int, default=2, help="cycles per timed epoch")
     p.add_argument("--timestep", type=float, help="physics timestep override (s)")
+    p.add_argument(
+        "--compute-dtype",
+        choices=["float32", "bfloat16"],
+        help="the networks' matmul dtype (DDPGConfig.compute_dtype) [preset's]",
+    )
     p.add_argument("--repeats", type=int, default=2)
     p.add_argument("--out", help="write the result as JSON here")
     args = p.parse_args(argv)
@@ -172,7 +178,7 @@ def main(argv=None):
         "n_cycles": args.n_cycles,
         **reward_bounds("fetch", env_config),
     }
-    for name in ("n_batches", "batch_size", "buffer_size"):
+    for name in ("n_batches", "batch_size", "buffer_size", "compute_dtype"):
         if getattr(args, name) is not None:
             overrides[name] = getattr(args, name)
     try:
