@@ -311,7 +311,7 @@ class Setup:
     # Store the replay buffer in the last checkpoint this process writes (time
     # limit, signal or final epoch) even without spec.save_buffer: pieces of a
     # run resume exactly at one buffer write each.
-    buffer_at_stop: bool = False
+    save_buffer_at_stop: bool = False
     devices: int = 1  # local devices the envs and the buffer are spread over (data parallel)
 
 
@@ -361,7 +361,7 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
         jax_cache_dir=resolve_jax_cache_dir(options.pop("jax_cache_dir", None)),
         debug_nan_epoch=options.pop("debug_nan_epoch", None),
         time_limit=options.pop("time_limit", None),
-        buffer_at_stop=bool(options.pop("save_buffer_at_stop", False)),
+        save_buffer_at_stop=bool(options.pop("save_buffer_at_stop", False)),
     )
     devices = _check_devices(options.pop("devices", None))
     limit = control["time_limit"]
@@ -911,7 +911,7 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
             # (A signal that arrives during this save stops the run after it,
             # with the buffer only if this was already the last epoch.)
             last = stop.requested or time_up or epoch == spec.epochs
-            with_buffer = spec.save_buffer or (setup.buffer_at_stop and last)
+            with_buffer = spec.save_buffer or (setup.save_buffer_at_stop and last)
             checkpointer.save(epoch, ts, meta, save_buffer=with_buffer)
             csv_log.append(record)
             tb.write(record)

@@ -400,6 +400,9 @@ def test_the_default_preset_charges_obstacle_contact_in_s2_only(tmp_path):
     assert spec(scenario="s2", preset="paper").env_config["collision_penalty"] == 0.0
     assert spec(scenario="s2", collision_penalty=0.0).env_config["collision_penalty"] == 0.0
     assert spec(scenario="s1").env_config["collision_penalty"] == 0.0  # nothing to touch
+    # Both presets start the obstacle 3 cm clear of the gripper (EnvConfig's default).
+    assert s2.env_config["obstacle_clearance"] == 0.03
+    assert spec(scenario="s2", preset="paper").env_config["obstacle_clearance"] == 0.03
     assert "[default preset: 1, paper: 0]" in " ".join(
         train_cli.build_parser().format_help().split()
     )
@@ -413,6 +416,7 @@ def test_resume_of_a_run_stored_before_a_field_existed_refuses_to_change_it(tmp_
     shutil.copy(ROOT / "benchmarks" / "trained" / "s2-sparse-2048envs" / "config.json", run)
     stored = json.loads((run / "config.json").read_text())["spec"]["env_config"]
     assert "collision_penalty" not in stored and "obstacle_clearance" not in stored
+    assert run_lib.read_run_spec(run)[1].env_config["obstacle_clearance"] == 0.0  # as trained
     with pytest.raises(run_lib.RunError, match="collision_penalty 0.0 .stored. vs 1.0"):
         run_lib.plan_run({"resume": str(run), "collision_penalty": 1.0}, backend="gpu")
 
