@@ -145,8 +145,8 @@ def main(argv=None):
                     **physics,
                 )
                 row = mjx_rates(cfg, args.episodes, args.seed)
-                extra = {"obstacle_z": cfg.obstacle_z_range, "radius": radius}
-                rows.append({**row, **extra, "clearance": clearance})
+                row.update(obstacle_z=cfg.obstacle_z_range, radius=radius, clearance=clearance)
+                rows.append(row)
                 print(rows[-1], flush=True)
     if args.reference_episodes > 0:
         rows.append(reference_rate(args.reference_episodes, args.workers))
