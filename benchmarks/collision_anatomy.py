@@ -2,9 +2,11 @@
 
     python benchmarks/collision_anatomy.py --run benchmarks/trained/s2-sparse-2048envs --episodes 256
     python benchmarks/collision_anatomy.py --expert --episodes 256     # the scripted expert
+    python benchmarks/collision_anatomy.py --expert --obstacle-clearance 0   # on the old spawn
 
 Rolls the run's deterministic policy (on the run's own env) or the scripted
-expert (on today's default S2 env) over fresh episodes. At every control
+expert (on today's default S2 env) over fresh episodes; `--obstacle-clearance`
+replaces either env's spawn clearance (EnvConfig.obstacle_clearance, m). At every control
 step it records which robot geoms touch the obstacle at the step's last
 substep, R_o (grip site to the obstacle's surface, the sparse penalty's
 distance) and the grip-site-to-block distance. Per collided episode it
@@ -24,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import dataclasses
 import json
 import os
 import sys
@@ -110,6 +113,11 @@ def main(argv=None):
     who.add_argument("--expert", action="store_true", help="the scripted expert instead")
     p.add_argument("--episodes", type=int, default=256)
     p.add_argument("--seed", type=int, default=7)
+    p.add_argument(
+        "--obstacle-clearance",
+        type=float,
+        help="the obstacle's spawn clearance in m (default: the run's own, or EnvConfig's)",
+    )
     args = p.parse_args(argv)
     if args.episodes < 1:
         p.error("--episodes must be positive")
@@ -122,17 +130,24 @@ def main(argv=None):
     from ddpg_jax.training import networks_for
     from mjx_fetch import EnvConfig, FetchPickAndPlace
 
-    if args.expert:
-        env = FetchPickAndPlace(EnvConfig(scenario="s2"))
-        act = expert_controller(env)
-    else:
-        try:
+    clearance = (
+        {} if args.obstacle_clearance is None else {"obstacle_clearance": args.obstacle_clearance}
+    )
+    try:
+        if args.expert:
+            env = FetchPickAndPlace(EnvConfig(scenario="s2", **clearance))
+            act = expert_controller(env)
+        else:
             policy = run_lib.load_policy(args.run)
-        except run_lib.RunError as e:
-            p.error(str(e))
-        env = policy.env
-        if not env.config.has_obstacle:
-            p.error(f"{args.run} is an S1 run: there is no obstacle to hit")
+            if not policy.spec.has_obstacle:
+                p.error(f"{args.run} is an S1 run: there is no obstacle to hit")
+            spec = dataclasses.replace(
+                policy.spec, env_config={**policy.spec.env_config, **clearance}
+            )
+            env = run_lib.make_env(spec)
+    except (run_lib.RunError, ValueError) as e:
+        p.error(str(e))
+    if not args.expert:
         networks = networks_for(env, policy.spec.ddpg)
         act = policy_controller(networks, policy.actor_params, policy.normalizer)
 

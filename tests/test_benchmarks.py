@@ -120,6 +120,26 @@ def test_policy_physics_rejects_bad_input_in_one_line(tmp_path, capsys, run_name
     assert "error:" in err and message in err, err
 
 
+@pytest.mark.parametrize(
+    "flags, message",
+    [
+        (["--expert", "--episodes", "0"], "must be positive"),
+        (["--expert", "--obstacle-clearance", "-0.01"], "must be finite and >= 0"),
+        (["--expert", "--obstacle-clearance", "0.5"], "must be below obstacle_y_half_span"),
+        (["--run", "missing"], "no such run directory"),
+    ],
+)
+def test_collision_anatomy_rejects_bad_input_in_one_line(tmp_path, capsys, flags, message):
+    from benchmarks import collision_anatomy
+
+    flags = [str(tmp_path / f) if f == "missing" else f for f in flags]
+    with pytest.raises(SystemExit) as exit_info:
+        collision_anatomy.main(flags)
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "error:" in err and message in err, err
+
+
 SMALL_SCENE = """
 <mujoco>
   <option timestep="0.005" iterations="4" ls_iterations="8" integrator="implicitfast"
