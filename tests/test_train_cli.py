@@ -422,38 +422,13 @@ def test_resume_of_a_run_stored_before_a_field_existed_refuses_to_change_it(tmp_
 
 
 @pytest.mark.slow
-def test_fetch_smoke_run_on_cpu_writes_logs_and_a_checkpoint(tmp_path, jax_cache):
-    run_dir = tmp_path / "fetch"
-    start = time.perf_counter()
-    code, out, err = cli(
-        "--scenario", "s1", "--num-envs", 2, "--episode-length", 5, "--epochs", 1,
-        "--n-cycles", 1, "--n-batches", 2, "--batch-size", 8, "--eval-episodes", 2,
-        "--buffer-size", 1000, "--run-dir", run_dir,
-        cache=jax_cache,
-    )  # fmt: skip
-    seconds = time.perf_counter() - start
-    assert code == 0, err
-    assert "No GPU/TPU found" in out and "Running a small" not in out  # already small
-    config = json.loads((run_dir / "config.json").read_text())
-    assert config["spec"]["env"] == "fetch" and config["spec"]["env_config"]["episode_length"] == 5
-    assert config["env_sizes"]["episode_length"] == 5 and config["env_sizes"]["action_size"] == 4
-    (row,) = read_metrics_csv(run_dir / "metrics.csv")
-    assert int(row["env_steps"]) == 2 * 5 and "test/is_success" in row and "test/collided" in row
-    assert any(p.name.startswith("events.out.tfevents") for p in (run_dir / "tb").iterdir())
-    assert checkpoint_epochs(run_dir) == [1]
-    print(f"fetch smoke run: {seconds:.1f} s")
+def test_fetch_s2_dense_run_on_cpu_writes_logs_and_a_checkpoint(tmp_path, jax_cache):
+    """The README's S2 / dense command trains end to end (a tiny configuration).
 
-    before = snapshot(run_dir)
-    code, _, err = cli("--resume", run_dir, "--scenario", "s2", cache=jax_cache)
-    assert code == 2 and err.count("\n") == 1 and "scenario 's1' (stored) vs 's2'" in err, err
-    assert snapshot(run_dir) == before
-
-
-@pytest.mark.slow
-def test_fetch_s2_dense_run_on_cpu_trains_with_the_obstacle_and_the_dense_reward(
-    tmp_path, jax_cache
-):
-    """The README's S2 / dense command trains end to end (a tiny configuration)."""
+    One Fetch run through the CLI: compiling its epoch takes ~2 min on CI's
+    CPU, so S2 dense, whose program holds everything S1's does (S1 parks the
+    obstacle and drops its 9 features), stands for both.
+    """
     run_dir = tmp_path / "s2-dense"
     code, out, err = cli(
         "--scenario", "s2", "--reward", "dense", "--num-envs", 2, "--episode-length", 5,
@@ -462,19 +437,30 @@ def test_fetch_s2_dense_run_on_cpu_trains_with_the_obstacle_and_the_dense_reward
         cache=jax_cache,
     )  # fmt: skip
     assert code == 0, err
+    assert "No GPU/TPU found" in out and "Running a small" not in out  # already small
     config = json.loads((run_dir / "config.json").read_text())
     env = config["spec"]["env_config"]
+    assert config["spec"]["env"] == "fetch" and env["episode_length"] == 5
     assert (env["scenario"], env["reward"]) == ("s2", "dense")
     assert env["collision_penalty"] == 1.0  # the default preset's, and it says so
     assert "collision penalty 1 per contact step" in out
-    assert config["env_sizes"]["observation_size"] == 25 + 9  # the S2 layout
+    sizes = config["env_sizes"]
+    assert sizes["episode_length"] == 5 and sizes["action_size"] == 4
+    assert sizes["observation_size"] == 25 + 9  # the S2 layout
     # eq. 2 is unbounded below: the critic target is clipped above only.
     ddpg = config["spec"]["ddpg"]
     assert ddpg["reward_min"] is None and ddpg["reward_max"] == 0.0
     (row,) = read_metrics_csv(run_dir / "metrics.csv")
+    assert int(row["env_steps"]) == 2 * 5 and "test/is_success" in row
     assert float(row["rollout/return"]) < 0 and float(row["rollout/obstacle_distance"]) < 10.0
     assert "test/collided" in row and math.isfinite(float(row["loss/critic"]))
+    assert any(p.name.startswith("events.out.tfevents") for p in (run_dir / "tb").iterdir())
     assert checkpoint_epochs(run_dir) == [1]
+
+    before = snapshot(run_dir)
+    code, _, err = cli("--resume", run_dir, "--scenario", "s1", cache=jax_cache)
+    assert code == 2 and err.count("\n") == 1 and "scenario 's2' (stored) vs 's1'" in err, err
+    assert snapshot(run_dir) == before
 
 
 def checkpoint_buffers(run_dir: Path) -> dict[int, bool]:
