@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 import collections
-import dataclasses
 import json
 import os
 import sys
@@ -136,18 +135,16 @@ def main(argv=None):
     try:
         if args.expert:
             env = FetchPickAndPlace(EnvConfig(scenario="s2", **clearance))
-            act = expert_controller(env)
         else:
-            policy = run_lib.load_policy(args.run)
-            if not policy.spec.has_obstacle:
-                p.error(f"{args.run} is an S1 run: there is no obstacle to hit")
-            spec = dataclasses.replace(
-                policy.spec, env_config={**policy.spec.env_config, **clearance}
-            )
-            env = run_lib.make_env(spec)
+            policy = run_lib.load_policy(args.run).with_env_config(**clearance)
+            env = policy.env
     except (run_lib.RunError, ValueError) as e:
         p.error(str(e))
-    if not args.expert:
+    if args.expert:
+        act = expert_controller(env)
+    else:
+        if not env.config.has_obstacle:
+            p.error(f"{args.run} is an S1 run: there is no obstacle to hit")
         networks = networks_for(env, policy.spec.ddpg)
         act = policy_controller(networks, policy.actor_params, policy.normalizer)
 

@@ -17,7 +17,6 @@ The same fresh episodes for each.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
 import sys
@@ -61,8 +60,7 @@ def main(argv=None):
         p.error(f"--clearances: {args.run} is an S1 run, without an obstacle")
     rows = []
     for name, overrides in settings:
-        spec = dataclasses.replace(policy.spec, env_config={**policy.spec.env_config, **overrides})
-        variant = dataclasses.replace(policy, spec=spec, env=run_lib.make_env(spec))
+        variant = policy.with_env_config(**overrides)
         r = evaluate_policy(variant, args.episodes, seed=args.seed)
         rows.append(
             {

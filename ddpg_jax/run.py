@@ -942,6 +942,16 @@ class PolicyCheckpoint:
     epoch: int
     meta: dict
 
+    def with_env_config(self, **overrides) -> PolicyCheckpoint:
+        """The same policy on its env with these EnvConfig fields replaced.
+
+        The env's own checks apply (ValueError for a bad value). For settings
+        that keep the observation layout (physics, spawn): the benchmarks
+        that ask how a trained policy fares on another env.
+        """
+        spec = dataclasses.replace(self.spec, env_config={**self.spec.env_config, **overrides})
+        return dataclasses.replace(self, spec=spec, env=make_env(spec))
+
 
 def read_run_spec(run_dir: Path) -> tuple[dict, RunSpec]:
     """(config.json's dict, its RunSpec) of a run; RunError (one line) when there is none."""

@@ -328,6 +328,23 @@ def test_checkpoint_of_another_observation_size_fails_cleanly(run_dir, tmp_path)
     _fails(["--run", other, "--episodes", 10], "cannot restore the checkpoint")
 
 
+def test_a_loaded_policy_moves_to_another_env_config_and_keeps_its_weights():
+    """PolicyCheckpoint.with_env_config: what policy_physics / collision_anatomy use."""
+    policy = run_lib.load_policy(ROOT / "benchmarks" / "trained" / "s2-sparse-penalty1-2048envs")
+    assert policy.env.config.obstacle_clearance == 0.0  # as trained
+    moved = policy.with_env_config(obstacle_clearance=0.03, timestep=0.005)
+    assert moved.env.config.obstacle_clearance == 0.03 and moved.env.n_substeps == 8
+    assert moved.spec.env_config == {
+        **policy.spec.env_config,
+        "obstacle_clearance": 0.03,
+        "timestep": 0.005,
+    }
+    assert moved.actor_params is policy.actor_params and moved.normalizer is policy.normalizer
+    assert policy.env.config.obstacle_clearance == 0.0  # the original is untouched
+    with pytest.raises(ValueError, match="obstacle_clearance must be finite and >= 0"):
+        policy.with_env_config(obstacle_clearance=-0.01)
+
+
 def test_the_committed_trained_run_loads_as_the_readme_uses_it():
     """benchmarks/trained/s1-sparse-2048envs: its checkpoint restores into today's env.
 
