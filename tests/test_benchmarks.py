@@ -230,3 +230,46 @@ def test_spawn_contacts_summarises_hand_built_episodes():
     assert s["episodes"] == 4
     assert s["collided_after_step"] == [0.25, 0.25, 0.5]
     assert s["spawn_r_o_at_most_0"] == 0.5 and s["spawn_r_o_below_0.02"] == 0.75
+
+
+def test_policy_motion_summarises_hand_built_episodes():
+    from benchmarks.policy_motion import summarise
+
+    # Two episodes of T = 2 steps. Episode 0: the gripper goes to the block
+    # (0.1 m away) in one step, then both move 0.05 m. Episode 1: the gripper
+    # moves 0.1 m away from the block, which stays.
+    grip = np.zeros((3, 2, 3))
+    block = np.zeros((3, 2, 3))
+    block[:, 0, 0] = [0.1, 0.1, 0.15]
+    grip[:, 0, 0] = [0.0, 0.1, 0.15]
+    block[:, 1, 0] = 0.1
+    grip[:, 1, 0] = [0.0, -0.05, -0.1]
+    actions = np.zeros((2, 2, 4))
+    actions[:, :, 0] = [[1.0, -1.0], [0.5, -1.0]]
+    s = summarise(actions, grip, block)
+    assert s["episodes"] == 2
+    assert s["mean_abs_action"] == pytest.approx([0.875, 0.0, 0.0, 0.0])
+    assert s["gripper_path_m"] == pytest.approx((0.15 + 0.1) / 2)
+    assert s["grip_block_start_m"] == pytest.approx(0.1)
+    assert s["grip_block_closest_m"] == pytest.approx((0.0 + 0.1) / 2)
+    assert s["grip_block_end_m"] == pytest.approx((0.0 + 0.2) / 2)
+    assert s["reached_block"] == 0.5
+    assert s["block_moved_m"] == pytest.approx((0.05 + 0.0) / 2)
+
+
+@pytest.mark.parametrize(
+    "flags, message",
+    [
+        (["--run", "missing", "--episodes", "0"], "must be positive"),
+        (["--run", "missing"], "no such run directory"),
+    ],
+)
+def test_policy_motion_rejects_bad_input_in_one_line(tmp_path, capsys, flags, message):
+    from benchmarks import policy_motion
+
+    flags = [str(tmp_path / f) if f == "missing" else f for f in flags]
+    with pytest.raises(SystemExit) as exit_info:
+        policy_motion.main(flags)
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "error:" in err and message in err, err

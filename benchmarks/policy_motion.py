@@ -1,0 +1,95 @@
+"""Where a trained policy's gripper goes, and whether the block goes with it.
+
+    python benchmarks/policy_motion.py --run benchmarks/trained/s1-dense-2048envs \
+        --run benchmarks/trained/s1-sparse-2048envs --episodes 64
+
+Rolls each run's deterministic policy on its own env over the same fresh
+episodes and reports, averaged over episodes:
+
+- the mean |action| per action dimension (x, y, z, gripper);
+- the gripper's path length (the grip site's travel, summed over steps);
+- the grip-site-to-block distance at reset, at its closest and at the end,
+  and the share of episodes whose gripper came within 3 cm of the block;
+- how far the block moved (start to end).
+
+It tells a policy that does not move (small actions, short path) from one
+that moves but never goes to the block (the dense runs of NOTES.md, v6
+outcome), which the success rate alone does not.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+import mjx_fetch  # noqa: E402, F401  (XLA's CPU flags, before JAX starts)
+
+NEAR_BLOCK = 0.03  # m: "the gripper reached the block"
+
+
+def summarise(actions: np.ndarray, grip: np.ndarray, block: np.ndarray) -> dict:
+    """Per-run averages from actions (T, E, A), grip and block positions (T + 1, E, 3)."""
+    actions, grip, block = (np.asarray(x, np.float64) for x in (actions, grip, block))
+    grip_block = np.linalg.norm(grip - block, axis=-1)  # (T + 1, E)
+    closest = grip_block.min(axis=0)
+    return {
+        "episodes": int(grip.shape[1]),
+        "mean_abs_action": np.abs(actions).mean(axis=(0, 1)).round(4).tolist(),
+        "gripper_path_m": float(np.linalg.norm(np.diff(grip, axis=0), axis=-1).sum(0).mean()),
+        "grip_block_start_m": float(grip_block[0].mean()),
+        "grip_block_closest_m": float(closest.mean()),
+        "grip_block_end_m": float(grip_block[-1].mean()),
+        "reached_block": float(np.mean(closest < NEAR_BLOCK)),
+        "block_moved_m": float(np.linalg.norm(block[-1] - block[0], axis=-1).mean()),
+    }
+
+
+def record(env, act, episodes: int, seed: int):
+    """(actions (T, E, A), grip (T + 1, E, 3), block (T + 1, E, 3)) as numpy."""
+    import jax
+    import jax.numpy as jnp
+
+    from ddpg_jax.evaluation import unroll
+
+    def frame(state):
+        # The action taken from this state next; the last frame's is never applied.
+        return act(state.obs), state.obs["observation"][:, 0:3], state.obs["achieved_goal"]
+
+    run = jax.jit(lambda key: unroll(env, act, key, jnp.arange(episodes), record=frame)[1])
+    actions, grip, block = jax.device_get(run(jax.random.PRNGKey(seed)))
+    return actions[:-1], grip, block
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--run", action="append", required=True, help="a run directory (repeatable)")
+    p.add_argument("--episodes", type=int, default=64)
+    p.add_argument("--seed", type=int, default=3)
+    args = p.parse_args(argv)
+    if args.episodes < 1:
+        p.error("--episodes must be positive")
+
+    from ddpg_jax import run as run_lib
+    from ddpg_jax.evaluation import policy_controller
+    from ddpg_jax.training import networks_for
+
+    try:
+        policies = [run_lib.load_policy(r) for r in args.run]
+    except (run_lib.RunError, ValueError) as e:
+        p.error(str(e))
+    results = {}
+    for run_dir, policy in zip(args.run, policies, strict=True):
+        networks = networks_for(policy.env, policy.spec.ddpg)
+        act = policy_controller(networks, policy.actor_params, policy.normalizer)
+        results[run_dir] = summarise(*record(policy.env, act, args.episodes, args.seed))
+        results[run_dir]["epoch"] = policy.epoch
+    print(json.dumps(results, indent=1))
+
+
+if __name__ == "__main__":
+    main()
