@@ -97,6 +97,15 @@ def test_sweep_runs_train_py_and_keeps_going_past_a_bad_case(tmp_path):
         sweep.main(["--out-dir", str(out), "--case", "bad", "--batch-size 0"])
 
 
+def assert_one_line_usage_error(main, argv, capsys, message):
+    """``main(argv)`` exits with argparse's status 2 and a last line naming ``message``."""
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "error:" in err and message in err, err
+
+
 @pytest.mark.parametrize(
     "run_name, flags, message",
     [
@@ -113,11 +122,8 @@ def test_sweep_runs_train_py_and_keeps_going_past_a_bad_case(tmp_path):
 def test_policy_physics_rejects_bad_input_in_one_line(tmp_path, capsys, run_name, flags, message):
     from benchmarks import policy_physics
 
-    with pytest.raises(SystemExit) as exit_info:
-        policy_physics.main(["--run", str(tmp_path / run_name), *flags])
-    assert exit_info.value.code == 2
-    err = capsys.readouterr().err.strip().splitlines()[-1]
-    assert "error:" in err and message in err, err
+    argv = ["--run", str(tmp_path / run_name), *flags]
+    assert_one_line_usage_error(policy_physics.main, argv, capsys, message)
 
 
 @pytest.mark.parametrize(
@@ -133,11 +139,7 @@ def test_collision_anatomy_rejects_bad_input_in_one_line(tmp_path, capsys, flags
     from benchmarks import collision_anatomy
 
     flags = [str(tmp_path / f) if f == "missing" else f for f in flags]
-    with pytest.raises(SystemExit) as exit_info:
-        collision_anatomy.main(flags)
-    assert exit_info.value.code == 2
-    err = capsys.readouterr().err.strip().splitlines()[-1]
-    assert "error:" in err and message in err, err
+    assert_one_line_usage_error(collision_anatomy.main, flags, capsys, message)
 
 
 SMALL_SCENE = """
@@ -268,8 +270,4 @@ def test_policy_motion_rejects_bad_input_in_one_line(tmp_path, capsys, flags, me
     from benchmarks import policy_motion
 
     flags = [str(tmp_path / f) if f == "missing" else f for f in flags]
-    with pytest.raises(SystemExit) as exit_info:
-        policy_motion.main(flags)
-    assert exit_info.value.code == 2
-    err = capsys.readouterr().err.strip().splitlines()[-1]
-    assert "error:" in err and message in err, err
+    assert_one_line_usage_error(policy_motion.main, flags, capsys, message)
