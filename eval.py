@@ -32,15 +32,11 @@ eval_gymnasium.json (ddpg_jax.video, ddpg_jax.reference_eval).
 from __future__ import annotations
 
 import argparse
-import contextlib
-import io
 import sys
 
-# ddpg_jax imports brax, which imports mujoco.mjx: silence its "Failed to import warp" prints.
-with contextlib.redirect_stdout(io.StringIO()):
-    from ddpg_jax import evaluation, plots, reference_eval, video
-    from ddpg_jax import run as run_lib
-    from ddpg_jax.cli import Parser, UsageError, parse_int
+from ddpg_jax import evaluation, plots, reference_eval, video
+from ddpg_jax import run as run_lib
+from ddpg_jax.cli import Parser, UsageError, parse_int
 
 
 def parse_size(text: str) -> tuple[int, int]:

@@ -15,24 +15,20 @@ ddpg_jax.run; this file parses arguments and prints.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import dataclasses
-import io
 import sys
 import types
 import typing
 
-# ddpg_jax imports brax, which imports mujoco.mjx: silence its "Failed to import warp" prints.
-with contextlib.redirect_stdout(io.StringIO()):
-    from ddpg_jax.config import (
-        COMPUTE_DTYPES,
-        NOISE_TYPES,
-        REPLAY_STRATEGIES,
-        DDPGConfig,
-        default_config,
-        paper_config,
-    )
 from ddpg_jax.cli import Parser, UsageError, parse_int
+from ddpg_jax.config import (
+    COMPUTE_DTYPES,
+    NOISE_TYPES,
+    REPLAY_STRATEGIES,
+    DDPGConfig,
+    default_config,
+    paper_config,
+)
 
 # Every DDPGConfig field gets a flag; this is its help text (test_train_cli checks coverage).
 DDPG_HELP = {

@@ -29,7 +29,6 @@ import dataclasses
 import datetime
 import functools
 import importlib.metadata
-import io
 import json
 import math
 import os
@@ -145,10 +144,10 @@ class RunSpec:
 
 
 def _import_mjx_fetch():
-    """mjx_fetch, imported with mujoco's 'Failed to import warp' prints silenced."""
-    with contextlib.redirect_stdout(io.StringIO()):
-        import mjx_fetch
-        import mjx_fetch.rewards
+    """mjx_fetch, imported on first use (its import silences mujoco.mjx's prints)."""
+    import mjx_fetch
+    import mjx_fetch.rewards
+
     return mjx_fetch
 
 

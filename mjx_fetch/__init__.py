@@ -1,8 +1,18 @@
 """Fetch pick-and-place (Gymnasium-Robotics semantics) with a moving obstacle, in MuJoCo MJX."""
 
+import contextlib
+import io
+
 from mjx_fetch import xla_cpu
 
 xla_cpu.configure()  # before any JAX backend exists; see mjx_fetch/xla_cpu.py
+
+# mujoco.mjx prints "Failed to import warp" on stdout when its optional Warp
+# backend is absent. Every entry point imports this package first (ddpg_jax
+# does, before brax), so importing mjx once here, quietly, keeps the stdout of
+# train.py, eval.py and the benchmark scripts (JSON) clean.
+with contextlib.redirect_stdout(io.StringIO()):
+    import mujoco.mjx  # noqa: E402, F401
 
 from mjx_fetch.config import EnvConfig  # noqa: E402
 from mjx_fetch.env import FetchPickAndPlace, State  # noqa: E402

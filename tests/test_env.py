@@ -386,3 +386,15 @@ def test_reset_computes_positions_only_and_the_next_step_does_not_miss_the_rest(
         np.testing.assert_allclose(a.obs[key], b.obs[key], atol=1e-5)
     np.testing.assert_allclose(a.data.qpos, b.data.qpos, atol=1e-5)
     np.testing.assert_allclose(a.data.qvel, b.data.qvel, atol=1e-4)
+
+
+def test_importing_the_packages_prints_nothing_on_stdout():
+    """mujoco.mjx prints "Failed to import warp" on stdout without its Warp backend;
+    mjx_fetch imports it quietly, so the scripts' JSON on stdout stays parseable."""
+    import subprocess
+    import sys
+
+    code = "import mjx_fetch, ddpg_jax, brax, mujoco.mjx"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout == ""
