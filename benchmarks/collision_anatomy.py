@@ -88,7 +88,7 @@ def record(env, act, episodes: int, seed: int):
     import jax
     import jax.numpy as jnp
 
-    from ddpg_jax.evaluation import unroll
+    from ddpg_jax.evaluation import record_episodes
 
     robot = np.flatnonzero(np.asarray(env._robot_geoms))
 
@@ -101,8 +101,7 @@ def record(env, act, episodes: int, seed: int):
             jnp.linalg.norm(o[:, 0:3] - o[:, 3:6], axis=-1),
         )
 
-    run = jax.jit(lambda key: unroll(env, act, key, jnp.arange(episodes), record=frame)[1])
-    return jax.device_get(run(jax.random.PRNGKey(seed)))
+    return record_episodes(env, act, episodes, seed, frame)
 
 
 def main(argv=None):
@@ -125,8 +124,7 @@ def main(argv=None):
 
     from benchmarks.expert_rates import expert_controller
     from ddpg_jax import run as run_lib
-    from ddpg_jax.evaluation import policy_controller
-    from ddpg_jax.training import networks_for
+    from ddpg_jax.evaluation import checkpoint_controller
     from mjx_fetch import EnvConfig, FetchPickAndPlace
 
     clearance = (
@@ -145,8 +143,7 @@ def main(argv=None):
     else:
         if not env.config.has_obstacle:
             p.error(f"{args.run} is an S1 run: there is no obstacle to hit")
-        networks = networks_for(env, policy.spec.ddpg)
-        act = policy_controller(networks, policy.actor_params, policy.normalizer)
+        act = checkpoint_controller(policy)
 
     names = [
         mujoco.mj_id2name(env.mj_model, mujoco.mjtObj.mjOBJ_GEOM, int(g))

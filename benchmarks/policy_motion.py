@@ -51,17 +51,13 @@ def summarise(actions: np.ndarray, grip: np.ndarray, block: np.ndarray) -> dict:
 
 def record(env, act, episodes: int, seed: int):
     """(actions (T, E, A), grip (T + 1, E, 3), block (T + 1, E, 3)) as numpy."""
-    import jax
-    import jax.numpy as jnp
-
-    from ddpg_jax.evaluation import unroll
+    from ddpg_jax.evaluation import record_episodes
 
     def frame(state):
         # The action taken from this state next; the last frame's is never applied.
         return act(state.obs), state.obs["observation"][:, 0:3], state.obs["achieved_goal"]
 
-    run = jax.jit(lambda key: unroll(env, act, key, jnp.arange(episodes), record=frame)[1])
-    actions, grip, block = jax.device_get(run(jax.random.PRNGKey(seed)))
+    actions, grip, block = record_episodes(env, act, episodes, seed, frame)
     return actions[:-1], grip, block
 
 
@@ -75,8 +71,7 @@ def main(argv=None):
         p.error("--episodes must be positive")
 
     from ddpg_jax import run as run_lib
-    from ddpg_jax.evaluation import policy_controller
-    from ddpg_jax.training import networks_for
+    from ddpg_jax.evaluation import checkpoint_controller
 
     try:
         policies = [run_lib.load_policy(r) for r in args.run]
@@ -84,8 +79,7 @@ def main(argv=None):
         p.error(str(e))
     results = {}
     for run_dir, policy in zip(args.run, policies, strict=True):
-        networks = networks_for(policy.env, policy.spec.ddpg)
-        act = policy_controller(networks, policy.actor_params, policy.normalizer)
+        act = checkpoint_controller(policy)
         results[run_dir] = summarise(*record(policy.env, act, args.episodes, args.seed))
         results[run_dir]["epoch"] = policy.epoch
     print(json.dumps(results, indent=1))

@@ -115,6 +115,21 @@ def policy_controller(networks, actor_params, normalizer):
     return act
 
 
+def checkpoint_controller(policy: run_lib.PolicyCheckpoint):
+    """A loaded run's deterministic policy as a batched ``act(obs)`` on ``policy.env``."""
+    networks = networks_for(policy.env, policy.spec.ddpg)
+    return policy_controller(networks, policy.actor_params, policy.normalizer)
+
+
+def record_episodes(env, act, episodes: int, seed: int, frame):
+    """``frame(state)`` over episodes 0..episodes-1 from ``PRNGKey(seed)``, as numpy.
+
+    Each leaf is stacked (T + 1, episodes, ...), the reset state first (:func:`unroll`).
+    """
+    run = jax.jit(lambda key: unroll(env, act, key, jnp.arange(episodes), record=frame)[1])
+    return jax.device_get(run(jax.random.PRNGKey(seed)))
+
+
 def policy_unroll(env, networks, actor_params, normalizer, key, index, record=None):
     """Episodes ``index`` (E,) of the deterministic policy; see :func:`unroll`."""
     return unroll(env, policy_controller(networks, actor_params, normalizer), key, index, record)
