@@ -144,8 +144,11 @@ def print_table(r: dict) -> None:
     )
 
 
-def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+def parser(description: str) -> argparse.ArgumentParser:
+    """The run's shape: scenario, preset and the sizes that override it (also compile_cost.py)."""
+    p = argparse.ArgumentParser(
+        description=description, formatter_class=argparse.RawTextHelpFormatter
+    )
     p.add_argument("--scenario", default="s1", choices=["s1", "s2"])
     p.add_argument("--reward", default="sparse", choices=["sparse", "dense"])
     p.add_argument("--preset", default="default", choices=["default", "paper"])
@@ -161,10 +164,13 @@ def main(argv=None):
         choices=["float32", "bfloat16"],
         help="the networks' matmul dtype (DDPGConfig.compute_dtype) [preset's]",
     )
-    p.add_argument("--repeats", type=int, default=2)
     p.add_argument("--out", help="write the result as JSON here")
-    args = p.parse_args(argv)
-    for name in ("num_envs", "steps", "n_cycles", "repeats"):
+    return p
+
+
+def configs(p: argparse.ArgumentParser, args) -> tuple[EnvConfig, object]:
+    """(EnvConfig, DDPGConfig) from ``parser``'s arguments; bad values end in p.error."""
+    for name in ("num_envs", "steps", "n_cycles"):
         if getattr(args, name) < 1:
             p.error(f"--{name.replace('_', '-')} must be positive")
     env_config = EnvConfig(
@@ -186,6 +192,16 @@ def main(argv=None):
         config.capacity_episodes(args.steps)
     except ValueError as e:
         p.error(str(e))
+    return env_config, config
+
+
+def main(argv=None):
+    p = parser(__doc__)
+    p.add_argument("--repeats", type=int, default=2)
+    args = p.parse_args(argv)
+    if args.repeats < 1:
+        p.error("--repeats must be positive")
+    env_config, config = configs(p, args)
     result = profile(env_config, config, args.repeats)
     if args.out:
         with open(args.out, "w") as f:

@@ -271,3 +271,21 @@ def test_policy_motion_rejects_bad_input_in_one_line(tmp_path, capsys, flags, me
 
     flags = [str(tmp_path / f) if f == "missing" else f for f in flags]
     assert_one_line_usage_error(policy_motion.main, flags, capsys, message)
+
+
+def test_compile_cost_times_each_stage_of_both_programs():
+    from benchmarks.compile_cost import STAGES, measure, stage_times
+    from ddpg_jax.config import DDPGConfig
+    from ddpg_jax.point_env import PointReach
+
+    times, compiled = stage_times(jax.jit(lambda x: 2 * x + 1), np.arange(3.0))
+    np.testing.assert_array_equal(compiled(np.arange(3.0)), [1.0, 3.0, 5.0])
+    assert set(times) == set(STAGES) and min(times.values()) >= 0
+
+    config = DDPGConfig(
+        hidden_sizes=(8,), batch_size=8, n_batches=2, n_cycles=1, num_envs=4, buffer_size=4 * 20
+    )
+    result = measure(PointReach(episode_length=5), config)
+    for program in ("train_epoch", "evaluate"):
+        # Each stage does work: even the tiny env's programs take measurable time.
+        assert all(result[program][k] > 0 for k in STAGES), result[program]
