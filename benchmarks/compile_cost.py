@@ -13,7 +13,6 @@ stage of each program, one after the other, with the cache off.
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 import time
@@ -21,7 +20,7 @@ import time
 import jax
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-from benchmarks.epoch_profile import configs, parser  # noqa: E402
+from benchmarks.epoch_profile import configs, parser, report  # noqa: E402
 from ddpg_jax.run import _make_train_epoch, eval_key  # noqa: E402
 from ddpg_jax.training import init_train_state, make_evaluate  # noqa: E402
 from mjx_fetch import FetchPickAndPlace  # noqa: E402
@@ -73,10 +72,7 @@ def main(argv=None):
         "num_envs": config.num_envs,
         **measure(FetchPickAndPlace(env_config), config),
     }
-    if args.out:
-        with open(args.out, "w") as f:
-            json.dump(result, f, indent=1)
-    print_table(result)
+    report(result, args.out, print_table)
 
 
 if __name__ == "__main__":

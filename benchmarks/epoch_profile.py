@@ -202,11 +202,15 @@ def main(argv=None):
     if args.repeats < 1:
         p.error("--repeats must be positive")
     env_config, config = configs(p, args)
-    result = profile(env_config, config, args.repeats)
-    if args.out:
-        with open(args.out, "w") as f:
+    report(profile(env_config, config, args.repeats), args.out, print_table)
+
+
+def report(result: dict, out: str | None, table) -> None:
+    """Writes ``result`` as JSON to ``out`` (if given), then prints ``table(result)``."""
+    if out:
+        with open(out, "w") as f:
             json.dump(result, f, indent=1)
-    print_table(result)
+    table(result)
 
 
 if __name__ == "__main__":
