@@ -1,7 +1,7 @@
 """Where train.py's compile time goes: tracing, lowering, XLA's compile.
 
 train.py's "compiled in" covers all three stages for its two programs, the
-training epoch and the evaluation (ddpg_jax.run.compile_functions). The
+training epoch and the evaluation (ddpg_jax.run.programs). The
 persistent compilation cache (--jax-cache-dir) skips only XLA's compile, so
 a resumed piece still pays for tracing and lowering. This script times each
 stage of each program, one after the other, with the cache off.
@@ -21,8 +21,8 @@ import jax
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from benchmarks.epoch_profile import configs, parser, report  # noqa: E402
-from ddpg_jax.run import _make_train_epoch, eval_key  # noqa: E402
-from ddpg_jax.training import init_train_state, make_evaluate  # noqa: E402
+from ddpg_jax.run import programs  # noqa: E402
+from ddpg_jax.training import init_train_state  # noqa: E402
 from mjx_fetch import FetchPickAndPlace  # noqa: E402
 
 STAGES = ("trace_s", "lower_s", "compile_s")
@@ -44,11 +44,9 @@ def stage_times(jitted, *args) -> tuple[dict, object]:
 def measure(env, config) -> dict:
     """Stage times of the training epoch, then of the evaluation, as train.py builds them."""
     ts = init_train_state(jax.random.PRNGKey(0), env, config)
-    epoch, _ = stage_times(_make_train_epoch(env, config), ts)
-    evaluation, _ = stage_times(
-        make_evaluate(env, config), ts.actor_params, ts.normalizer, eval_key(0, 0)
-    )
-    return {"train_epoch": epoch, "evaluate": evaluation}
+    names = ("train_epoch", "evaluate")
+    pairs = zip(names, programs(env, config, ts), strict=True)
+    return {name: stage_times(function, *args)[0] for name, (function, args) in pairs}
 
 
 def print_table(result: dict) -> None:

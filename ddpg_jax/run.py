@@ -620,9 +620,20 @@ def compile_functions(env, config: DDPGConfig, ts: TrainState, mesh=None):
     each MJX compile takes tens of seconds), in daemon threads so that Ctrl-C
     does not wait for them.
     """
-    train_lowered = _make_train_epoch(env, config, mesh=mesh).lower(ts)
-    eval_lowered = make_evaluate(env, config).lower(ts.actor_params, ts.normalizer, eval_key(0, 0))
-    return _in_daemon_threads(train_lowered.compile, eval_lowered.compile)
+    lowered = [function.lower(*args) for function, args in programs(env, config, ts, mesh)]
+    return _in_daemon_threads(*(program.compile for program in lowered))
+
+
+def programs(env, config: DDPGConfig, ts: TrainState, mesh=None):
+    """((train_epoch, args), (evaluate, args)): the jitted programs a run compiles.
+
+    The arguments are those the run calls them with, up to their values:
+    ``ts`` for the epoch, the policy and an evaluation key for the evaluation.
+    """
+    return (
+        (_make_train_epoch(env, config, mesh=mesh), (ts,)),
+        (make_evaluate(env, config), (ts.actor_params, ts.normalizer, eval_key(0, 0))),
+    )
 
 
 def _in_daemon_threads(*functions):
