@@ -82,10 +82,14 @@ class Checkpointer:
         """Restores onto ``template`` (arrays or ShapeDtypeStructs of the expected shapes).
 
         Returns (train_state, meta). A checkpoint saved without its buffer gets
-        ``fresh_replay()`` (an empty buffer) instead.
+        ``fresh_replay()`` (an empty buffer) instead, and so does one saved with
+        it whose ``replay`` item is gone (a run copied without its gigabytes):
+        then ``meta["has_buffer"]`` is False and ``meta["buffer_missing"]`` True.
         """
         epoch = self.latest_epoch() if epoch is None else epoch
         meta = self.read_meta(epoch)
+        if meta.get("has_buffer") and not (self.directory / str(epoch) / "replay").is_dir():
+            meta = {**meta, "has_buffer": False, "buffer_missing": True}
         if not meta.get("has_buffer") and fresh_replay is None:
             raise ValueError(f"checkpoint {epoch} has no replay buffer: pass fresh_replay")
         items = {"state": ocp.args.StandardRestore(abstract_like(template.replace(replay=None)))}

@@ -757,7 +757,13 @@ def _restore(
             f"checkpoint {epoch} in {checkpointer.directory} does not fit this configuration: "
             f"{first}"
         ) from None
-    if not meta.get("has_buffer"):
+    if meta.get("buffer_missing"):
+        events.message(
+            f"warning: checkpoint {epoch} was saved with its replay buffer, but its 'replay' "
+            "folder is missing (copied without it?): "
+            "resuming with an empty one, so the run will not match an uninterrupted one"
+        )
+    elif not meta.get("has_buffer"):
         events.message(
             "warning: the checkpoint holds no replay buffer (saved without --save-buffer or "
             "--save-buffer-at-stop): "

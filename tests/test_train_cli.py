@@ -497,6 +497,21 @@ def test_buffer_saved_at_stop_makes_time_limited_pieces_exact(runs, tmp_path, ja
     assert without_timing(read_metrics_csv(run_dir / "metrics.csv")) == without_timing(straight)
 
 
+def test_resume_of_a_run_copied_without_its_buffer_starts_an_empty_one(tmp_path, jax_cache):
+    """A piece saved with --save-buffer-at-stop, copied without checkpoints/N/replay
+    (the gigabytes), resumes with a warning that says so instead of failing to restore."""
+    run_dir = tmp_path / "copied"
+    code, out, err = cli(*POINT, "--epochs", 2, "--time-limit", 1e-3, "--save-buffer-at-stop",
+                         "--run-dir", run_dir, cache=jax_cache)  # fmt: skip
+    assert code == 0 and checkpoint_buffers(run_dir) == {1: True}, err
+    shutil.rmtree(run_dir / "checkpoints" / "1" / "replay")
+    code, out, err = cli("--resume", run_dir, cache=jax_cache)
+    assert code == 0, err
+    assert "saved with its replay buffer, but its 'replay' folder is missing" in out
+    assert "resuming with an empty one" in out
+    assert [int(r["epoch"]) for r in read_metrics_csv(run_dir / "metrics.csv")] == [1, 2]
+
+
 @pytest.mark.parametrize("value", ["0", "-5", "abc"])
 def test_bad_time_limit_fails_cleanly(tmp_path, jax_cache, value):
     code, _, err = cli(*POINT, "--time-limit", value, "--run-dir", tmp_path / "r", cache=jax_cache)
