@@ -8,6 +8,9 @@ Each term is timed on the real code, compiled once, best of --repeats calls:
 * epoch:    ddpg_jax.training.make_train_epoch, per cycle;
 * epoch@1:  the same epoch with n_batches = 1.
 
+Each term is printed (and written to --out, marked incomplete) as soon as it
+is measured, so a run stopped by a time limit keeps what it measured.
+
 From these: updates = (epoch - epoch@1) · n_batches / (n_batches - 1), one
 update's cost (HER sampling included), and the rest (buffer insertion,
 normaliser update, the first update) = epoch@1 - rollout - one update.
@@ -24,6 +27,7 @@ import dataclasses
 import json
 import os
 import sys
+import time
 
 import jax
 
@@ -50,10 +54,33 @@ def time_epoch(env, config, repeats: int) -> tuple[float, float]:
     return first - best, best / config.n_cycles
 
 
-def profile(env_config: EnvConfig, config, repeats: int) -> dict:
+def profile(env_config: EnvConfig, config, repeats: int, progress=None) -> dict:
+    """The four timings and the terms derived from them (seconds per cycle).
+
+    ``progress(term, result)``, if given, is called after each timing with the
+    partial result so far (``"complete": False``), so that a run cut short by
+    a time limit still leaves what it measured.
+    """
     env = FetchPickAndPlace(env_config)
     n, t = config.num_envs, env.episode_length
+    result = {
+        "device": jax.devices()[0].device_kind,
+        "scenario": env_config.scenario,
+        "num_envs": n,
+        "episode_length": t,
+        "n_batches": config.n_batches,
+        "batch_size": config.batch_size,
+        "compute_dtype": config.compute_dtype,
+        "complete": False,
+    }
+
+    def measured(term: str, **values) -> None:
+        result.update(values)
+        if progress is not None:
+            progress(term, dict(result))
+
     physics = measure_mjx(env_config.scenario, n, t, repeats, **_physics_overrides(env_config))
+    measured("physics", physics_s=n * t / physics["env_steps_per_s"])
     rollout = jax.jit(
         make_rollout(env, networks_for(env, config), make_explore(config)),
         static_argnums=(3,),
@@ -64,26 +91,15 @@ def profile(env_config: EnvConfig, config, repeats: int) -> dict:
     _, rollout_s = best_time(
         lambda i: rollout(actor_params, normalizer, jax.random.PRNGKey(i), n).episodes, repeats
     )
+    measured("rollout", rollout_s=rollout_s)
     epoch_compile, epoch_s = time_epoch(env, config, repeats)
+    measured("epoch", epoch_compile_s=epoch_compile, cycle_s=epoch_s)
     _, epoch1_s = time_epoch(env, dataclasses.replace(config, n_batches=1), repeats)
-    return {
-        "device": jax.devices()[0].device_kind,
-        "scenario": env_config.scenario,
-        "num_envs": n,
-        "episode_length": t,
-        "n_batches": config.n_batches,
-        "batch_size": config.batch_size,
-        "compute_dtype": config.compute_dtype,
-        "epoch_compile_s": epoch_compile,
-        **derive(
-            n * t / physics["env_steps_per_s"],
-            rollout_s,
-            epoch_s,
-            epoch1_s,
-            config.n_batches,
-            n * t,
-        ),
-    }
+    result.update(
+        derive(result["physics_s"], rollout_s, epoch_s, epoch1_s, config.n_batches, n * t),
+        complete=True,
+    )
+    return result
 
 
 def derive(
@@ -202,14 +218,26 @@ def main(argv=None):
     if args.repeats < 1:
         p.error("--repeats must be positive")
     env_config, config = configs(p, args)
-    report(profile(env_config, config, args.repeats), args.out, print_table)
+    start = time.perf_counter()
+
+    def progress(term: str, partial: dict) -> None:
+        seconds = {k: round(v, 4) for k, v in partial.items() if k.endswith("_s")}
+        print(f"[{time.perf_counter() - start:6.1f} s] {term} measured: {seconds}", flush=True)
+        if args.out:
+            write_json(partial, args.out)
+
+    report(profile(env_config, config, args.repeats, progress), args.out, print_table)
+
+
+def write_json(result: dict, out: str) -> None:
+    with open(out, "w") as f:
+        json.dump(result, f, indent=1)
 
 
 def report(result: dict, out: str | None, table) -> None:
     """Writes ``result`` as JSON to ``out`` (if given), then prints ``table(result)``."""
     if out:
-        with open(out, "w") as f:
-            json.dump(result, f, indent=1)
+        write_json(result, out)
     table(result)
 
 

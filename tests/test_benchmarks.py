@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import sys
 
@@ -63,6 +64,47 @@ def test_epoch_profile_splits_a_cycle_into_its_terms():
     assert d["pure_env_steps_per_s"] == pytest.approx(409_600 / 3.0)
     single = derive(3.0, 3.2, 3.5, 3.5, n_batches=1, env_steps=100)
     assert single["update_ms"] != single["update_ms"]  # NaN: not measurable from one update
+
+
+def test_epoch_profile_keeps_each_term_it_measured_when_cut_short(monkeypatch, tmp_path, capsys):
+    """Each timing is printed and written to --out as it lands, so a run stopped
+    before the last one (a time limit, a crash) keeps what it measured."""
+    from benchmarks import epoch_profile
+
+    # The timings are stand-ins (compiling the real ones takes minutes on CPU):
+    # physics at 400 env-steps/s, the rollout 0.3 s, the epoch 0.5 s per cycle,
+    # then the 1-update epoch fails.
+    monkeypatch.setattr(epoch_profile, "measure_mjx", lambda *a, **k: {"env_steps_per_s": 400.0})
+    monkeypatch.setattr(epoch_profile, "best_time", lambda fn, repeats: (5.0, 0.3))
+    epochs = iter([(9.0, 0.5)])
+
+    def time_epoch(env, config, repeats):
+        if config.n_batches == 1:
+            raise RuntimeError("cut short")
+        return next(epochs)
+
+    monkeypatch.setattr(epoch_profile, "time_epoch", time_epoch)
+    out = tmp_path / "profile.json"
+    flags = ["--num-envs", "4", "--steps", "5", "--n-batches", "3", "--batch-size", "16",
+             "--buffer-size", "400", "--n-cycles", "1", "--out", str(out)]  # fmt: skip
+    with pytest.raises(RuntimeError, match="cut short"):
+        epoch_profile.main(flags)
+    printed = capsys.readouterr().out
+    assert [line.split("] ")[1].split()[0] for line in printed.splitlines()] == [
+        "physics", "rollout", "epoch"
+    ]  # fmt: skip
+    partial = json.loads(out.read_text())
+    assert partial["complete"] is False and partial["num_envs"] == 4
+    assert partial["physics_s"] == pytest.approx(4 * 5 / 400.0)
+    assert (partial["rollout_s"], partial["cycle_s"], partial["epoch_compile_s"]) == (0.3, 0.5, 9.0)
+    assert "updates_s" not in partial  # needs the 1-update epoch
+
+    epochs = iter([(9.0, 0.5), (7.0, 0.35)])
+    monkeypatch.setattr(epoch_profile, "time_epoch", lambda env, config, repeats: next(epochs))
+    epoch_profile.main(flags)
+    full = json.loads(out.read_text())
+    assert full["complete"] is True and full["cycle_1_batch_s"] == 0.35
+    assert full["update_ms"] == pytest.approx(1000 * (0.5 - 0.35) / 2)
 
 
 def test_sweep_reports_each_case_and_a_failed_one(tmp_path):
