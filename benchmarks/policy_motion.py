@@ -10,7 +10,9 @@ episodes and reports, averaged over episodes:
 - the gripper's path length (the grip site's travel, summed over steps);
 - the grip-site-to-block distance at reset, at its closest and at the end,
   and the share of episodes whose gripper came within 3 cm of the block;
-- how far the block moved (start to end).
+- how far the block moved (start to end);
+- when the block got to the target: the share there at the end and at any
+  step, the median first step there, and the share that left it again.
 
 It tells a policy that does not move (small actions, short path) from one
 that moves but never goes to the block (the dense runs of NOTES.md, v6
@@ -32,12 +34,24 @@ import mjx_fetch  # noqa: E402, F401  (XLA's CPU flags, before JAX starts)
 NEAR_BLOCK = 0.03  # m: "the gripper reached the block"
 
 
-def summarise(actions: np.ndarray, grip: np.ndarray, block: np.ndarray) -> dict:
-    """Per-run averages from actions (T, E, A), grip and block positions (T + 1, E, 3)."""
+def summarise(
+    actions: np.ndarray,
+    grip: np.ndarray,
+    block: np.ndarray,
+    goal: np.ndarray | None = None,
+    threshold: float = 0.05,
+) -> dict:
+    """Per-run averages from actions (T, E, A), grip and block positions (T + 1, E, 3).
+
+    With the targets ``goal`` (E, 3), also when the block got to the target
+    (within ``threshold``): at the end, at any step, the median first step
+    of those that got there, and the share that got there but left again.
+    """
     actions, grip, block = (np.asarray(x, np.float64) for x in (actions, grip, block))
     grip_block = np.linalg.norm(grip - block, axis=-1)  # (T + 1, E)
     closest = grip_block.min(axis=0)
     return {
+        **({} if goal is None else _target_timing(block, goal, threshold)),
         "episodes": int(grip.shape[1]),
         "mean_abs_action": np.abs(actions).mean(axis=(0, 1)).round(4).tolist(),
         "gripper_path_m": float(np.linalg.norm(np.diff(grip, axis=0), axis=-1).sum(0).mean()),
@@ -49,16 +63,30 @@ def summarise(actions: np.ndarray, grip: np.ndarray, block: np.ndarray) -> dict:
     }
 
 
+def _target_timing(block: np.ndarray, goal: np.ndarray, threshold: float) -> dict:
+    at_target = np.linalg.norm(block - np.asarray(goal, np.float64), axis=-1) < threshold
+    ever = at_target[1:].any(axis=0)  # frame 0 is the reset, before any action
+    first = np.argmax(at_target[1:], axis=0) + 1  # the step after which it was there
+    return {
+        "block_target_end_m": float(np.linalg.norm(block[-1] - goal, axis=-1).mean()),
+        "at_target_end": float(at_target[-1].mean()),
+        "at_target_ever": float(ever.mean()),
+        "first_step_at_target_median": float(np.median(first[ever])) if ever.any() else None,
+        "left_target": float((ever & ~at_target[-1]).mean()),
+    }
+
+
 def record(env, act, episodes: int, seed: int):
-    """(actions (T, E, A), grip (T + 1, E, 3), block (T + 1, E, 3)) as numpy."""
+    """(actions (T, E, A), grip (T + 1, E, 3), block (T + 1, E, 3), goal (E, 3)) as numpy."""
     from ddpg_jax.evaluation import record_episodes
 
     def frame(state):
         # The action taken from this state next; the last frame's is never applied.
-        return act(state.obs), state.obs["observation"][:, 0:3], state.obs["achieved_goal"]
+        obs = state.obs
+        return act(obs), obs["observation"][:, 0:3], obs["achieved_goal"], obs["desired_goal"]
 
-    actions, grip, block = record_episodes(env, act, episodes, seed, frame)
-    return actions[:-1], grip, block
+    actions, grip, block, goal = record_episodes(env, act, episodes, seed, frame)
+    return actions[:-1], grip, block, goal[0]
 
 
 def main(argv=None):
@@ -80,7 +108,9 @@ def main(argv=None):
     results = {}
     for run_dir, policy in zip(args.run, policies, strict=True):
         act = checkpoint_controller(policy)
-        results[run_dir] = summarise(*record(policy.env, act, args.episodes, args.seed))
+        threshold = policy.env.config.distance_threshold
+        recorded = record(policy.env, act, args.episodes, args.seed)
+        results[run_dir] = summarise(*recorded, threshold=threshold)
         results[run_dir]["epoch"] = policy.epoch
     print(json.dumps(results, indent=1))
 

@@ -299,6 +299,20 @@ def test_policy_motion_summarises_hand_built_episodes():
     assert s["grip_block_end_m"] == pytest.approx((0.0 + 0.2) / 2)
     assert s["reached_block"] == 0.5
     assert s["block_moved_m"] == pytest.approx((0.05 + 0.0) / 2)
+    assert "at_target_end" not in s
+
+    # Targets: episode 0's block is 0.02 m from its target after step 1 and
+    # 0.03 m after step 2; episode 1's block sits on its target all along.
+    goal = np.array([[0.12, 0.0, 0.0], [0.1, 0.0, 0.0]])
+    t = summarise(actions, grip, block, goal, threshold=0.05)
+    assert {k: t[k] for k in s} == s
+    assert t["block_target_end_m"] == pytest.approx((0.03 + 0.0) / 2)
+    assert (t["at_target_end"], t["at_target_ever"], t["left_target"]) == (1.0, 1.0, 0.0)
+    assert t["first_step_at_target_median"] == 1.0
+    t = summarise(actions, grip, block, goal, threshold=0.025)  # episode 0 leaves at step 2
+    assert (t["at_target_end"], t["at_target_ever"], t["left_target"]) == (0.5, 1.0, 0.5)
+    far = summarise(actions, grip, block, goal + 1.0)
+    assert far["at_target_ever"] == 0.0 and far["first_step_at_target_median"] is None
 
 
 @pytest.mark.parametrize(
