@@ -11,8 +11,9 @@ episodes and reports, averaged over episodes:
 - the grip-site-to-block distance at reset, at its closest and at the end,
   and the share of episodes whose gripper came within 3 cm of the block;
 - how far the block moved (start to end);
-- when the block got to the target: the share there at the end and at any
-  step, the median first step there, and the share that left it again.
+- when the block got to the target: the share there at the end (overall,
+  for targets in the air and on the table) and at any step, the median
+  first step there, and the share that left it again.
 
 It tells a policy that does not move (small actions, short path) from one
 that moves but never goes to the block (the dense runs of NOTES.md, v6
@@ -32,6 +33,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import mjx_fetch  # noqa: E402, F401  (XLA's CPU flags, before JAX starts)
 
 NEAR_BLOCK = 0.03  # m: "the gripper reached the block"
+AIR = 0.01  # m: a target this far above the block's start is "in the air"
 
 
 def summarise(
@@ -64,12 +66,19 @@ def summarise(
 
 
 def _target_timing(block: np.ndarray, goal: np.ndarray, threshold: float) -> dict:
-    at_target = np.linalg.norm(block - np.asarray(goal, np.float64), axis=-1) < threshold
+    goal = np.asarray(goal, np.float64)
+    at_target = np.linalg.norm(block - goal, axis=-1) < threshold
     ever = at_target[1:].any(axis=0)  # frame 0 is the reset, before any action
     first = np.argmax(at_target[1:], axis=0) + 1  # the step after which it was there
+    in_air = goal[:, 2] - block[0, :, 2] > AIR  # else on the table, where the block starts
     return {
         "block_target_end_m": float(np.linalg.norm(block[-1] - goal, axis=-1).mean()),
         "at_target_end": float(at_target[-1].mean()),
+        "targets_in_air": float(in_air.mean()),
+        "at_target_end_in_air": float(at_target[-1][in_air].mean()) if in_air.any() else None,
+        "at_target_end_on_table": (
+            float(at_target[-1][~in_air].mean()) if (~in_air).any() else None
+        ),
         "at_target_ever": float(ever.mean()),
         "first_step_at_target_median": float(np.median(first[ever])) if ever.any() else None,
         "left_target": float((ever & ~at_target[-1]).mean()),

@@ -309,6 +309,11 @@ def test_policy_motion_summarises_hand_built_episodes():
     assert t["block_target_end_m"] == pytest.approx((0.03 + 0.0) / 2)
     assert (t["at_target_end"], t["at_target_ever"], t["left_target"]) == (1.0, 1.0, 0.0)
     assert t["first_step_at_target_median"] == 1.0
+    assert (t["targets_in_air"], t["at_target_end_in_air"], t["at_target_end_on_table"]) == (
+        0.0, None, 1.0
+    )  # fmt: skip
+    lifted = summarise(actions, grip, block, goal + [0.0, 0.0, 0.02], threshold=0.025)
+    assert (lifted["targets_in_air"], lifted["at_target_end_in_air"]) == (1.0, 0.5)
     t = summarise(actions, grip, block, goal, threshold=0.025)  # episode 0 leaves at step 2
     assert (t["at_target_end"], t["at_target_ever"], t["left_target"]) == (0.5, 1.0, 0.5)
     far = summarise(actions, grip, block, goal + 1.0)
