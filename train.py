@@ -189,7 +189,8 @@ def build_parser() -> argparse.ArgumentParser:
         const=True,
         metavar="RUN_DIR",
         help="continue the run in RUN_DIR (or --run-dir) from its last checkpoint; "
-        "--epochs sets the new total",
+        "--epochs sets the new total; --collision-penalty and --obstacle-clearance may "
+        "change (a curriculum), nothing else",
     )
     run.add_argument(
         "--save-buffer",

@@ -262,22 +262,61 @@ def build_spec(options: Mapping[str, Any], base: RunSpec | None = None) -> RunSp
 def spec_differences(
     stored: RunSpec, requested: RunSpec, ignore=("epochs", "save_buffer")
 ) -> list[str]:
-    """'name: stored vs requested' for each field that differs (nested dicts flattened)."""
+    """'name: stored vs requested' for each field that differs (nested dicts flattened),
+    except the fields named in ``ignore``."""
 
     def flat(spec: RunSpec) -> dict:
-        values = spec.to_dict()
         out = {}
-        for key, value in values.items():
-            if key in ignore:
-                continue
+        for key, value in spec.to_dict().items():
             if isinstance(value, dict):
                 out.update(value)  # field names of env and DDPG configs do not collide
             else:
                 out[key] = value
-        return out
+        return {k: v for k, v in out.items() if k not in ignore}
 
     a, b = flat(stored), flat(requested)
     return [f"{k} {a.get(k)!r} (stored) vs {b.get(k)!r} (requested)" for k in a if a[k] != b.get(k)]
+
+
+# EnvConfig fields a resumed run may change (a curriculum: e.g. the collision
+# penalty raised once the policy lifts the block). They shape the reward or
+# the spawn, not the observation, the action or what the buffer stores: HER
+# recomputes every sampled reward from the transition's reward_info, so the
+# checkpoint and the buffer stay valid.
+RESUME_CHANGEABLE = ("collision_penalty", "obstacle_clearance")
+
+
+def resumed_spec(stored: RunSpec, options: Mapping[str, Any]) -> tuple[RunSpec, dict]:
+    """(spec, changes) of a resume: the stored spec with ``options`` on top.
+
+    ``changes`` maps each RESUME_CHANGEABLE field that the options change to
+    (stored, new). The critic's reward bounds follow the env's new reward range
+    when they were the stored env's own (not given as options then or now).
+    Any other difference is a RunError.
+    """
+    requested = build_spec(options, base=stored)
+    changes = {
+        name: (stored.env_config.get(name), requested.env_config.get(name))
+        for name in RESUME_CHANGEABLE
+        if stored.env_config.get(name) != requested.env_config.get(name)
+    }
+    bounds = ("reward_min", "reward_max")
+    if changes and stored.env == "fetch" and not any(b in options for b in bounds):
+        EnvConfig = _import_mjx_fetch().EnvConfig
+        old = reward_bounds("fetch", EnvConfig(**stored.env_config))
+        if all(getattr(stored.ddpg, b) == old[b] for b in bounds):
+            new = reward_bounds("fetch", EnvConfig(**requested.env_config))
+            ddpg = dataclasses.replace(requested.ddpg, **new)
+            requested = dataclasses.replace(requested, ddpg=ddpg)
+            changes.update({b: (old[b], new[b]) for b in bounds if old[b] != new[b]})
+    differences = spec_differences(stored, requested, ignore=("epochs", "save_buffer", *changes))
+    if differences:
+        changeable = ", ".join(_flag(n) for n in RESUME_CHANGEABLE)
+        raise RunError(
+            f"{'; '.join(differences)}: a resume may change only {changeable} "
+            "(and the epochs); resume without the other options or start a new --run-dir"
+        )
+    return requested, changes
 
 
 def small_cpu_spec(spec: RunSpec) -> RunSpec:
@@ -312,6 +351,8 @@ class Setup:
     # run resume exactly at one buffer write each.
     save_buffer_at_stop: bool = False
     devices: int = 1  # local devices the envs and the buffer are spread over (data parallel)
+    # A resume's changed fields (RESUME_CHANGEABLE and the reward bounds): name -> (old, new).
+    changes: dict = dataclasses.field(default_factory=dict)
 
 
 def holds_run(run_dir: Path) -> bool:
@@ -386,16 +427,19 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
             raise RunError("--resume needs a run directory: --resume RUN_DIR")
         run_dir = Path(run_dir)
         stored = RunSpec.from_dict(read_run_config(run_dir)["spec"])
-        requested = build_spec(options, base=stored)
-        differences = spec_differences(stored, requested)
-        if differences:
-            raise RunError(
-                f"{run_dir} holds a run with another configuration: {'; '.join(differences)}; "
-                "resume without these options or start a new --run-dir"
-            )
+        try:
+            requested, changes = resumed_spec(stored, options)
+        except RunError as e:
+            raise RunError(f"{run_dir} holds a run with another configuration: {e}") from None
         _check_divisible(requested, devices)
         return Setup(
-            spec=requested, run_dir=run_dir, resume=True, args=args, devices=devices, **control
+            spec=requested,
+            run_dir=run_dir,
+            resume=True,
+            args=args,
+            devices=devices,
+            changes=changes,
+            **control,
         )
 
     spec = build_spec(options)
@@ -726,8 +770,15 @@ def _write_new_config(setup: Setup, env) -> None:
 def _record_resume(setup: Setup, stored_config: dict, from_epoch: int) -> None:
     resume = {"from_epoch": from_epoch, "epochs": setup.spec.epochs, "time": _now()}
     resume.update(versions=versions(), device=device_info(), train_devices=setup.devices)
+    if setup.changes:
+        resume["changed"] = {name: list(values) for name, values in setup.changes.items()}
     stored_config.setdefault("resumes", []).append(resume)
     stored_config["spec"].update(epochs=setup.spec.epochs, save_buffer=setup.spec.save_buffer)
+    for name in setup.changes:
+        if name in DDPG_FIELDS:
+            stored_config["spec"]["ddpg"][name] = getattr(setup.spec.ddpg, name)
+        else:
+            stored_config["spec"]["env_config"][name] = setup.spec.env_config[name]
     _write_json(setup.run_dir / "config.json", stored_config)
 
 
@@ -808,6 +859,9 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
     penalty = spec.env_config.get("collision_penalty", 0.0) if spec.env == "fetch" else 0.0
     extra = f" (reward: collision penalty {penalty:g} per contact step, not in the paper)"
     events.message(f"building the {spec.name} env{extra if penalty else ''} ...")
+    if setup.changes:
+        changed = ", ".join(f"{n} {old!r} -> {new!r}" for n, (old, new) in setup.changes.items())
+        events.message(f"resuming with changed settings: {changed}")
     env = make_env(spec)
     length = env.episode_length
     stored_config = read_run_config(run_dir) if setup.resume else None

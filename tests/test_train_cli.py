@@ -461,6 +461,57 @@ def test_fetch_s2_dense_run_on_cpu_writes_logs_and_a_checkpoint(tmp_path, jax_ca
     code, _, err = cli("--resume", run_dir, "--scenario", "s1", cache=jax_cache)
     assert code == 2 and err.count("\n") == 1 and "scenario 's2' (stored) vs 's1'" in err, err
     assert snapshot(run_dir) == before
+    # A changeable field passes the check; the run is done, so nothing is written.
+    code, out, err = cli("--resume", run_dir, "--collision-penalty", 3, cache=jax_cache)
+    assert code == 0, err
+    assert "resuming with changed settings: collision_penalty 1.0 -> 3.0" in out
+    assert "already finished 1 of 1 epochs" in out and snapshot(run_dir) == before
+
+
+def stored_s2_run(tmp_path: Path, **options) -> Path:
+    """A run directory whose config.json holds an S2 sparse spec (nothing trained)."""
+    spec = run_lib.build_spec({"scenario": "s2", "reward": "sparse", **options})
+    run_dir = tmp_path / "stored"
+    run_dir.mkdir()
+    (run_dir / "config.json").write_text(json.dumps({"spec": spec.to_dict()}))
+    return run_dir
+
+
+def test_a_resume_may_change_the_collision_penalty_and_the_spawn_only(tmp_path):
+    run_dir = stored_s2_run(tmp_path)
+
+    def plan(**options):
+        return run_lib.plan_run({"resume": str(run_dir), **options}, backend="gpu")
+
+    assert plan().changes == {}
+    raised = plan(collision_penalty=3.0)
+    assert raised.spec.env_config["collision_penalty"] == 3.0
+    # The critic's clip follows the env's reward range: -2 - C per step.
+    assert raised.spec.ddpg.reward_min == -5.0
+    assert raised.changes == {"collision_penalty": (1.0, 3.0), "reward_min": (-3.0, -5.0)}
+    spawn = plan(obstacle_clearance=0.0)
+    assert spawn.changes == {"obstacle_clearance": (0.03, 0.0)}
+    assert spawn.spec.ddpg.reward_min == -3.0
+    for options in ({"scenario": "s1"}, {"batch_size": 64}, {"collision_penalty": 3.0, "reward_min": -4.0}):  # fmt: skip
+        with pytest.raises(run_lib.RunError, match="may change only --collision-penalty"):
+            plan(**options)
+
+    # The resume is recorded, and config.json's spec is the resumed run's from then on.
+    stored = json.loads((run_dir / "config.json").read_text())
+    run_lib._record_resume(raised, stored, from_epoch=5)
+    written = json.loads((run_dir / "config.json").read_text())
+    assert written["resumes"][-1]["changed"] == {
+        "collision_penalty": [1.0, 3.0], "reward_min": [-3.0, -5.0]
+    }  # fmt: skip
+    assert run_lib.RunSpec.from_dict(written["spec"]) == raised.spec
+    assert plan().changes == {}  # a second resume without options keeps penalty 3
+
+
+def test_a_resume_keeps_reward_bounds_that_were_given(tmp_path):
+    run_dir = stored_s2_run(tmp_path, reward_min=-10.0)
+    setup = run_lib.plan_run({"resume": str(run_dir), "collision_penalty": 3.0}, backend="gpu")
+    assert setup.spec.ddpg.reward_min == -10.0
+    assert setup.changes == {"collision_penalty": (1.0, 3.0)}
 
 
 def checkpoint_buffers(run_dir: Path) -> dict[int, bool]:
