@@ -408,17 +408,19 @@ def test_the_default_preset_charges_obstacle_contact_in_s2_only(tmp_path):
     )
 
 
-def test_resume_of_a_run_stored_before_a_field_existed_refuses_to_change_it(tmp_path):
+def test_resume_of_a_run_stored_before_a_field_existed_reads_it_as_trained(tmp_path):
     """The committed S2 run's config.json predates collision_penalty: it was
-    trained with 0, so a resume that asks for another value is a change."""
+    trained with 0, so a resume that asks for 1 changes it from 0 (not from
+    today's default), and says so."""
     run = tmp_path / "s2"
     run.mkdir()
     shutil.copy(ROOT / "benchmarks" / "trained" / "s2-sparse-2048envs" / "config.json", run)
     stored = json.loads((run / "config.json").read_text())["spec"]["env_config"]
     assert "collision_penalty" not in stored and "obstacle_clearance" not in stored
     assert run_lib.read_run_spec(run)[1].env_config["obstacle_clearance"] == 0.0  # as trained
-    with pytest.raises(run_lib.RunError, match="collision_penalty 0.0 .stored. vs 1.0"):
-        run_lib.plan_run({"resume": str(run), "collision_penalty": 1.0}, backend="gpu")
+    setup = run_lib.plan_run({"resume": str(run), "collision_penalty": 1.0}, backend="gpu")
+    assert setup.changes == {"collision_penalty": (0.0, 1.0), "reward_min": (-2.0, -3.0)}
+    assert setup.spec.env_config["obstacle_clearance"] == 0.0  # not asked for: as trained
 
 
 @pytest.mark.slow
