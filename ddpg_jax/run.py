@@ -1011,6 +1011,7 @@ class PolicyCheckpoint:
     normalizer: Any
     epoch: int
     meta: dict
+    critic_params: Any = None  # for diagnostics of the critic (benchmarks/critic_fit.py)
 
     def with_env_config(self, **overrides) -> PolicyCheckpoint:
         """The same policy on its env with these EnvConfig fields replaced.
@@ -1079,4 +1080,5 @@ def load_policy(run_dir: str | Path, epoch: int | None = None) -> PolicyCheckpoi
         normalizer=state.normalizer,
         epoch=epoch,
         meta=meta,
+        critic_params=state.critic_params,
     )

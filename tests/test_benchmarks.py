@@ -350,3 +350,36 @@ def test_compile_cost_times_each_stage_of_both_programs():
     for program in ("train_epoch", "evaluate"):
         # Each stage does work: even the tiny env's programs take measurable time.
         assert all(result[program][k] > 0 for k in STAGES), result[program]
+
+
+def test_critic_fit_compares_q_with_bootstrapped_returns():
+    from benchmarks.critic_fit import summarise
+
+    # One episode of T = 2 steps, γ = 0.5: rewards -1, -1, and Q(s_2) = -2, so
+    # G_1 = -1 + 0.5 * -2 = -2 and G_0 = -1 + 0.5 * -2 = -2. The critic says
+    # -2 and -3: errors 0 and 1.
+    q = np.array([[-2.0], [-3.0], [-2.0]])
+    rewards = np.array([[-1.0], [-1.0]])
+    spread = np.array([[0.5], [0.1], [9.0]])  # step T's spread is not counted
+    s = summarise(q, rewards, spread, gamma=0.5)
+    assert s["steps"] == 2
+    assert (s["q_mean"], s["return_mean"], s["return_std_over_states"]) == (-2.5, -2.0, 0.0)
+    assert s["critic_rmse"] == pytest.approx(np.sqrt(0.5))
+    assert s["action_spread"] == pytest.approx(0.3)
+    assert s["action_spread_over_rmse"] == pytest.approx(0.3 / np.sqrt(0.5))
+    exact = summarise(np.array([[-2.0], [-2.0], [-2.0]]), rewards, spread, gamma=0.5)
+    assert exact["critic_rmse"] == 0.0 and exact["action_spread_over_rmse"] == float("inf")
+
+
+@pytest.mark.parametrize(
+    "flags, message",
+    [
+        (["--run", "missing", "--actions", "1"], "--actions at least 2"),
+        (["--run", "missing"], "no such run directory"),
+    ],
+)
+def test_critic_fit_rejects_bad_input_in_one_line(tmp_path, capsys, flags, message):
+    from benchmarks import critic_fit
+
+    flags = [str(tmp_path / f) if f == "missing" else f for f in flags]
+    assert_one_line_usage_error(critic_fit.main, flags, capsys, message)
