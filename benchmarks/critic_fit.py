@@ -22,7 +22,6 @@ which is the dense runs' suspected limit (NOTES.md, v13 outcome).
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import sys
@@ -31,6 +30,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import mjx_fetch  # noqa: E402, F401  (XLA's CPU flags, before JAX starts)
+from benchmarks.policy_motion import load_runs, run_parser  # noqa: E402
 
 
 def summarise(q: np.ndarray, rewards: np.ndarray, spread: np.ndarray, gamma: float) -> dict:
@@ -90,21 +90,12 @@ def record(policy, episodes: int, seed: int, n_actions: int):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--run", action="append", required=True, help="a run directory (repeatable)")
-    p.add_argument("--episodes", type=int, default=64)
+    p = run_parser(__doc__)
     p.add_argument("--actions", type=int, default=16, help="random actions for the spread")
-    p.add_argument("--seed", type=int, default=3)
     args = p.parse_args(argv)
-    if args.episodes < 1 or args.actions < 2:
-        p.error("--episodes must be positive and --actions at least 2")
-
-    from ddpg_jax import run as run_lib
-
-    try:
-        policies = [run_lib.load_policy(r) for r in args.run]
-    except (run_lib.RunError, ValueError) as e:
-        p.error(str(e))
+    if args.actions < 2:
+        p.error("--actions must be at least 2")
+    policies = load_runs(p, args)
     results = {}
     for run_dir, policy in zip(args.run, policies, strict=True):
         gamma = policy.spec.ddpg.discount(policy.env.episode_length)

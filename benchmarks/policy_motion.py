@@ -98,22 +98,37 @@ def record(env, act, episodes: int, seed: int):
     return actions[:-1], grip, block, goal[0]
 
 
-def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+def run_parser(description: str) -> argparse.ArgumentParser:
+    """--run (repeatable), --episodes, --seed: the flags of the scripts that roll
+    trained policies over fresh episodes (also critic_fit.py)."""
+    p = argparse.ArgumentParser(
+        description=description, formatter_class=argparse.RawTextHelpFormatter
+    )
     p.add_argument("--run", action="append", required=True, help="a run directory (repeatable)")
     p.add_argument("--episodes", type=int, default=64)
     p.add_argument("--seed", type=int, default=3)
-    args = p.parse_args(argv)
+    return p
+
+
+def load_runs(p: argparse.ArgumentParser, args) -> list:
+    """The runs' policies (run_lib.load_policy); bad --episodes or runs end in p.error."""
     if args.episodes < 1:
         p.error("--episodes must be positive")
-
     from ddpg_jax import run as run_lib
-    from ddpg_jax.evaluation import checkpoint_controller
 
     try:
-        policies = [run_lib.load_policy(r) for r in args.run]
+        return [run_lib.load_policy(r) for r in args.run]
     except (run_lib.RunError, ValueError) as e:
         p.error(str(e))
+
+
+def main(argv=None):
+    p = run_parser(__doc__)
+    args = p.parse_args(argv)
+    policies = load_runs(p, args)
+
+    from ddpg_jax.evaluation import checkpoint_controller
+
     results = {}
     for run_dir, policy in zip(args.run, policies, strict=True):
         act = checkpoint_controller(policy)

@@ -374,7 +374,8 @@ def test_critic_fit_compares_q_with_bootstrapped_returns():
 @pytest.mark.parametrize(
     "flags, message",
     [
-        (["--run", "missing", "--actions", "1"], "--actions at least 2"),
+        (["--run", "missing", "--actions", "1"], "--actions must be at least 2"),
+        (["--run", "missing", "--episodes", "0"], "must be positive"),
         (["--run", "missing"], "no such run directory"),
     ],
 )
