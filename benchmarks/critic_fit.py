@@ -63,11 +63,11 @@ def record(policy, episodes: int, seed: int, n_actions: int):
     import jax
     import jax.numpy as jnp
 
-    from ddpg_jax.evaluation import checkpoint_controller, record_episodes
+    from ddpg_jax.evaluation import policy_controller, record_episodes
     from ddpg_jax.training import networks_for
 
     env, networks = policy.env, networks_for(policy.env, policy.spec.ddpg)
-    act = checkpoint_controller(policy)
+    act = policy_controller(networks, policy.actor_params, policy.normalizer)
     random_actions = jax.random.uniform(
         jax.random.PRNGKey(seed + 1), (n_actions, env.action_size), minval=-1.0, maxval=1.0
     )
