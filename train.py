@@ -94,6 +94,7 @@ ENV_HELP = {
         "[default preset: 1, paper: 0]",
     ),
     "distance_threshold": (float, "success radius around the target (m)"),
+    "action_cost": (float, "--env point only: reward -action_cost * |a|^2 per step [0]"),
     "obstacle_threshold": (float, "sparse S2 penalty when the obstacle is nearer than this (m)"),
     "timestep": (float | None, "physics timestep (s; 'none': the XML's)"),
     "solver_iterations": (int | None, "MJX solver iterations ('none': the XML's)"),
@@ -118,6 +119,29 @@ def optional(parse):
 
 
 SCALARS = {int: parse_int, float: float, str: str}
+
+
+def parse_stage(text: str) -> tuple[int, dict]:
+    """'25:collision-penalty=3,obstacle-clearance=0.03' -> (25, {field: value})."""
+    usage = argparse.ArgumentTypeError(
+        f"expected EPOCH:NAME=VALUE[,NAME=VALUE], e.g. 25:collision-penalty=3, got {text!r}"
+    )
+    epoch, sep, assignments = text.partition(":")
+    if not sep or not assignments:
+        raise usage
+    values = {}
+    for item in assignments.split(","):
+        name, eq, value = (part.strip() for part in item.partition("="))
+        if not (name and eq):
+            raise usage
+        try:
+            values[name.replace("-", "_")] = float(value)
+        except ValueError:
+            raise usage from None
+    try:
+        return parse_int(epoch.strip()), values
+    except argparse.ArgumentTypeError:
+        raise usage from None
 
 
 def add_field_flag(group, name, hint, help_text, choices=None, aliases=()):
@@ -191,6 +215,16 @@ def build_parser() -> argparse.ArgumentParser:
         help="continue the run in RUN_DIR (or --run-dir) from its last checkpoint; "
         "--epochs sets the new total; --collision-penalty and --obstacle-clearance may "
         "change (a curriculum), nothing else",
+    )
+    run.add_argument(
+        "--curriculum",
+        action="append",
+        type=parse_stage,
+        metavar="EPOCH:NAME=VALUE[,NAME=VALUE]",
+        help="after epoch EPOCH, train on with these --collision-penalty / "
+        "--obstacle-clearance values (--env point: --action-cost), e.g. "
+        "25:collision-penalty=3,obstacle-clearance=0.03 (repeatable; the state and the "
+        "buffer carry on, the epoch compiles again) [none]",
     )
     run.add_argument(
         "--save-buffer",

@@ -61,7 +61,8 @@ DEFAULT_EPOCHS = 100  # the default preset; the paper preset: its 5·10^6 env st
 # each step of obstacle contact (not in the paper; benchmarks/NOTES.md, v8: at
 # equal env steps it cut collisions from 32% to 9%); the paper preset keeps eq. 1/2.
 PRESET_S2_ENV = {"default": {"collision_penalty": 1.0}, "paper": {}}
-POINT_ENV_FIELDS = ("episode_length",)  # what the CLI may set on PointReach
+POINT_ENV_FIELDS = ("episode_length", "action_cost")  # what the CLI may set on PointReach
+POINT_ENV_DEFAULTS = {"episode_length": 16, "action_cost": 0.0}
 RUN_MARKERS = ("config.json", "metrics.csv", "checkpoints", "tb")
 DEFAULT_JAX_CACHE = "~/.cache/mjx_fetch_her/jax"
 
@@ -103,6 +104,10 @@ class RunSpec:
     seed: int
     epochs: int  # total epochs of the run (a resume may raise it)
     save_buffer: bool  # checkpoints hold the replay buffer
+    # The stages still to come: ((epoch, {field: value}), ...), each a set of
+    # RESUME_CHANGEABLE[env] values the run trains with after that epoch (ascending).
+    # env_config holds the values in force; a stage moves into it when it begins.
+    curriculum: tuple = ()
 
     @property
     def episode_length(self) -> int:
@@ -131,6 +136,8 @@ class RunSpec:
             # A field the run's config.json lacks did not exist when it was
             # trained: rebuild the env without it, not with today's default.
             env_config = {**_import_mjx_fetch().config.FIELDS_ADDED_LATER, **env_config}
+        else:
+            env_config = {**POINT_ENV_DEFAULTS, **env_config}
         ddpg = {k: tuple(v) if isinstance(v, list) else v for k, v in values["ddpg"].items()}
         return cls(
             env=values["env"],
@@ -140,6 +147,7 @@ class RunSpec:
             seed=int(values["seed"]),
             epochs=int(values["epochs"]),
             save_buffer=bool(values["save_buffer"]),
+            curriculum=tuple((int(e), dict(v)) for e, v in values.get("curriculum", ())),
         )
 
 
@@ -157,7 +165,7 @@ def _env_field_names() -> tuple[str, ...]:
 
 
 DDPG_FIELDS = tuple(f.name for f in dataclasses.fields(DDPGConfig))
-RUN_FIELDS = ("env", "preset", "seed", "epochs", "save_buffer")
+RUN_FIELDS = ("env", "preset", "seed", "epochs", "save_buffer", "curriculum")
 
 
 def _flag(name: str) -> str:
@@ -176,9 +184,13 @@ def _invalid(error: ValueError, names) -> RunError:
 
 
 def reward_bounds(env: str, env_config) -> dict:
-    """DDPGConfig reward_min/reward_max from the env's one-step reward range."""
-    if env == "point":
-        return {"reward_min": -1.0, "reward_max": 0.0}  # PointReach without action cost
+    """DDPGConfig reward_min/reward_max from the env's one-step reward range
+    (``env_config``: an EnvConfig or its dict; PointReach's keywords)."""
+    if env == "point":  # -1 when not at the goal, minus action_cost·|a|^2 with |a_i| <= 1
+        cost = env_config.get("action_cost", 0.0) * env_config.get("dim", 2)
+        return {"reward_min": -1.0 - cost, "reward_max": 0.0}
+    if isinstance(env_config, Mapping):
+        env_config = _import_mjx_fetch().EnvConfig(**env_config)
     low, high = _import_mjx_fetch().rewards.reward_range(env_config)
     return {
         "reward_min": low if math.isfinite(low) else None,
@@ -206,7 +218,8 @@ def build_spec(options: Mapping[str, Any], base: RunSpec | None = None) -> RunSp
     env_options = {k: v for k, v in options.items() if k in all_env_fields}
     for name in env_options:
         if name not in env_fields:
-            raise RunError(f"{_flag(name)} applies to --env fetch only")
+            other = "fetch" if env_name == "point" else "point"
+            raise RunError(f"{_flag(name)} applies to --env {other} only")
     same_env = base is not None and base.env == env_name
     env_values = {**(base.env_config if same_env else {}), **env_options}
     if base is None and env_name == "fetch" and env_values.get("scenario") == "s2":
@@ -219,10 +232,13 @@ def build_spec(options: Mapping[str, Any], base: RunSpec | None = None) -> RunSp
             raise _invalid(e, env_fields) from None
         env_dict = dataclasses.asdict(env_config)
     else:
-        env_dict = {"episode_length": 16, **env_values}
+        env_dict = {**POINT_ENV_DEFAULTS, **env_values}
         length = env_dict["episode_length"]
         if not isinstance(length, int) or isinstance(length, bool) or length < 1:
             raise RunError(f"--episode-length must be a positive int, got {length!r}")
+        cost = env_dict["action_cost"]
+        if not isinstance(cost, (int, float)) or not 0 <= cost < math.inf:
+            raise RunError(f"--action-cost must be finite and >= 0, got {cost!r}")
         env_config = env_dict
 
     ddpg_options = {k: v for k, v in options.items() if k in DDPG_FIELDS}
@@ -248,6 +264,10 @@ def build_spec(options: Mapping[str, Any], base: RunSpec | None = None) -> RunSp
     if not isinstance(seed, int) or not 0 <= seed < 2**32:
         raise RunError(f"--seed must be an int in [0, 2^32), got {seed!r}")
     save_buffer = bool(options.get("save_buffer", base.save_buffer if base else False))
+    if "curriculum" in options:
+        curriculum = _check_curriculum(options["curriculum"], env_name, epochs)
+    else:
+        curriculum = base.curriculum if base is not None else ()
     return RunSpec(
         env=env_name,
         env_config=env_dict,
@@ -256,7 +276,33 @@ def build_spec(options: Mapping[str, Any], base: RunSpec | None = None) -> RunSp
         seed=seed,
         epochs=epochs,
         save_buffer=save_buffer,
+        curriculum=curriculum,
     )
+
+
+def _check_curriculum(stages, env_name: str, epochs: int) -> tuple:
+    """((epoch, {field: value}), ...) sorted, or a RunError naming what is wrong."""
+    out = []
+    for stage in stages:
+        epoch, values = stage
+        if not isinstance(epoch, int) or isinstance(epoch, bool) or not 1 <= epoch < epochs:
+            raise RunError(
+                f"--curriculum: a stage begins after an epoch in [1, {epochs}) (the run's "
+                f"--epochs is {epochs}), got {epoch!r}"
+            )
+        if not values:
+            raise RunError(f"--curriculum: the stage after epoch {epoch} changes nothing")
+        for name in values:
+            if name not in RESUME_CHANGEABLE[env_name]:
+                raise RunError(
+                    f"--curriculum: a stage of --env {env_name} may set "
+                    f"{_changeable_flags(env_name)}, got {_flag(name)}"
+                )
+        out.append((epoch, dict(values)))
+    out.sort(key=lambda stage: stage[0])
+    if len({e for e, _ in out}) < len(out):
+        raise RunError("--curriculum: two stages begin after the same epoch; merge them")
+    return tuple(out)
 
 
 def spec_differences(
@@ -278,18 +324,26 @@ def spec_differences(
     return [f"{k} {a.get(k)!r} (stored) vs {b.get(k)!r} (requested)" for k in a if a[k] != b.get(k)]
 
 
-# EnvConfig fields a resumed run may change (a curriculum: e.g. the collision
-# penalty raised once the policy lifts the block). They shape the reward or
-# the spawn, not the observation, the action or what the buffer stores: HER
-# recomputes every sampled reward from the transition's reward_info, so the
-# checkpoint and the buffer stay valid.
-RESUME_CHANGEABLE = ("collision_penalty", "obstacle_clearance")
+# Env fields a resumed run (or a --curriculum stage) may change, per env: e.g.
+# the collision penalty raised once the policy lifts the block. They shape the
+# reward or the spawn, not the observation, the action or what the buffer
+# stores: HER recomputes every sampled reward from the transition's
+# reward_info, so the checkpoint and the buffer stay valid. (PointReach's
+# action cost is the same kind of term: tests drive a curriculum with it.)
+RESUME_CHANGEABLE = {
+    "fetch": ("collision_penalty", "obstacle_clearance"),
+    "point": ("action_cost",),
+}
+
+
+def _changeable_flags(env: str) -> str:
+    return ", ".join(_flag(name) for name in RESUME_CHANGEABLE[env])
 
 
 def resumed_spec(stored: RunSpec, options: Mapping[str, Any]) -> tuple[RunSpec, dict]:
     """(spec, changes) of a resume: the stored spec with ``options`` on top.
 
-    ``changes`` maps each RESUME_CHANGEABLE field that the options change to
+    ``changes`` maps each RESUME_CHANGEABLE[env] field that the options change to
     (stored, new). The critic's reward bounds follow the env's new reward range
     when they were the stored env's own (not given as options then or now).
     Any other difference is a RunError.
@@ -297,26 +351,50 @@ def resumed_spec(stored: RunSpec, options: Mapping[str, Any]) -> tuple[RunSpec, 
     requested = build_spec(options, base=stored)
     changes = {
         name: (stored.env_config.get(name), requested.env_config.get(name))
-        for name in RESUME_CHANGEABLE
+        for name in RESUME_CHANGEABLE[stored.env]
         if stored.env_config.get(name) != requested.env_config.get(name)
     }
     bounds = ("reward_min", "reward_max")
-    if changes and stored.env == "fetch" and not any(b in options for b in bounds):
-        EnvConfig = _import_mjx_fetch().EnvConfig
-        old = reward_bounds("fetch", EnvConfig(**stored.env_config))
+    if changes and requested.env == stored.env and not any(b in options for b in bounds):
+        old = reward_bounds(stored.env, stored.env_config)
         if all(getattr(stored.ddpg, b) == old[b] for b in bounds):
-            new = reward_bounds("fetch", EnvConfig(**requested.env_config))
+            new = reward_bounds(stored.env, requested.env_config)
             ddpg = dataclasses.replace(requested.ddpg, **new)
             requested = dataclasses.replace(requested, ddpg=ddpg)
             changes.update({b: (old[b], new[b]) for b in bounds if old[b] != new[b]})
     differences = spec_differences(stored, requested, ignore=("epochs", "save_buffer", *changes))
     if differences:
-        changeable = ", ".join(_flag(n) for n in RESUME_CHANGEABLE)
         raise RunError(
-            f"{'; '.join(differences)}: a resume may change only {changeable} "
+            f"{'; '.join(differences)}: a resume may change only {_changeable_flags(stored.env)} "
             "(and the epochs); resume without the other options or start a new --run-dir"
         )
     return requested, changes
+
+
+def merge_changes(first: dict, then: dict) -> dict:
+    """The changes of two steps in a row: name -> (oldest, newest), none where they meet."""
+    merged = dict(first)
+    for name, (old, new) in then.items():
+        merged[name] = (merged[name][0] if name in merged else old, new)
+    return {name: (old, new) for name, (old, new) in merged.items() if old != new}
+
+
+def spec_after(spec: RunSpec, epoch: int) -> tuple[RunSpec, dict]:
+    """(spec, changes): the spec with the curriculum stages that begin by ``epoch``
+    moved into its env config (the reward bounds follow, as on a resume)."""
+    changes = {}
+    while spec.curriculum and spec.curriculum[0][0] <= epoch:
+        (begins, values), rest = spec.curriculum[0], spec.curriculum[1:]
+        try:
+            spec, step = resumed_spec(dataclasses.replace(spec, curriculum=rest), values)
+        except RunError as e:
+            raise RunError(f"--curriculum: the stage after epoch {begins}: {e}") from None
+        changes = merge_changes(changes, step)
+    return spec, changes
+
+
+def describe_changes(changes: dict) -> str:
+    return ", ".join(f"{name} {old!r} -> {new!r}" for name, (old, new) in changes.items())
 
 
 def small_cpu_spec(spec: RunSpec) -> RunSpec:
@@ -325,7 +403,8 @@ def small_cpu_spec(spec: RunSpec) -> RunSpec:
     ddpg = dataclasses.replace(
         spec.ddpg, **SMALL_CPU_DDPG, buffer_size=min(spec.ddpg.buffer_size, SMALL_CPU_BUFFER)
     )
-    return dataclasses.replace(spec, env_config=env_config, ddpg=ddpg, epochs=1)
+    # One epoch: no curriculum stage begins (spec_after has checked them).
+    return dataclasses.replace(spec, env_config=env_config, ddpg=ddpg, epochs=1, curriculum=())
 
 
 # ------------------------------------------------------------ planning
@@ -351,7 +430,7 @@ class Setup:
     # run resume exactly at one buffer write each.
     save_buffer_at_stop: bool = False
     devices: int = 1  # local devices the envs and the buffer are spread over (data parallel)
-    # A resume's changed fields (RESUME_CHANGEABLE and the reward bounds): name -> (old, new).
+    # A resume's changed fields (RESUME_CHANGEABLE's and the reward bounds): name -> (old, new).
     changes: dict = dataclasses.field(default_factory=dict)
 
 
@@ -427,10 +506,14 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
             raise RunError("--resume needs a run directory: --resume RUN_DIR")
         run_dir = Path(run_dir)
         stored = RunSpec.from_dict(read_run_config(run_dir)["spec"])
+        # A stage whose epoch the checkpoint has passed (the process stopped as it
+        # began) begins now, before the options: what they change wins.
+        stored, begun = spec_after(stored, _checkpointed_epoch(run_dir, stored))
         try:
             requested, changes = resumed_spec(stored, options)
         except RunError as e:
             raise RunError(f"{run_dir} holds a run with another configuration: {e}") from None
+        changes = merge_changes(begun, changes)
         _check_divisible(requested, devices)
         return Setup(
             spec=requested,
@@ -443,6 +526,7 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
         )
 
     spec = build_spec(options)
+    spec_after(spec, spec.epochs)  # each curriculum stage is a valid config
     notice = None
     if backend == "cpu" and spec.env == "fetch":
         replace = not allow_slow_cpu and resources.estimate_cpu_seconds(spec) > SLOW_CPU_SECONDS
@@ -466,6 +550,18 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
         devices=devices,
         **control,
     )
+
+
+def _checkpointed_epoch(run_dir: Path, spec: RunSpec) -> int:
+    """The run's newest checkpoint epoch (0: none); read only when a stage is pending."""
+    if not spec.curriculum or not (run_dir / "checkpoints").is_dir():
+        return 0
+    from ddpg_jax.checkpoint import latest_epoch_read_only
+
+    try:
+        return latest_epoch_read_only(run_dir / "checkpoints")
+    except FileNotFoundError:
+        return 0
 
 
 def _check_devices(value) -> int:
@@ -767,6 +863,19 @@ def _write_new_config(setup: Setup, env) -> None:
     _write_json(setup.run_dir / "config.json", json.loads(json.dumps(config, default=str)))
 
 
+def _update_spec(stored_config: dict, spec: RunSpec, changes: dict) -> None:
+    """config.json's spec takes the changed fields and the pending curriculum of ``spec``
+    (the rest stays as written, as older versions wrote it)."""
+    stored = stored_config["spec"]
+    for name in changes:
+        if name in DDPG_FIELDS:
+            stored["ddpg"][name] = getattr(spec.ddpg, name)
+        else:
+            stored["env_config"][name] = spec.env_config[name]
+    if spec.curriculum or "curriculum" in stored:
+        stored["curriculum"] = json.loads(json.dumps(spec.curriculum))
+
+
 def _record_resume(setup: Setup, stored_config: dict, from_epoch: int) -> None:
     resume = {"from_epoch": from_epoch, "epochs": setup.spec.epochs, "time": _now()}
     resume.update(versions=versions(), device=device_info(), train_devices=setup.devices)
@@ -774,12 +883,18 @@ def _record_resume(setup: Setup, stored_config: dict, from_epoch: int) -> None:
         resume["changed"] = {name: list(values) for name, values in setup.changes.items()}
     stored_config.setdefault("resumes", []).append(resume)
     stored_config["spec"].update(epochs=setup.spec.epochs, save_buffer=setup.spec.save_buffer)
-    for name in setup.changes:
-        if name in DDPG_FIELDS:
-            stored_config["spec"]["ddpg"][name] = getattr(setup.spec.ddpg, name)
-        else:
-            stored_config["spec"]["env_config"][name] = setup.spec.env_config[name]
+    _update_spec(stored_config, setup.spec, setup.changes)
     _write_json(setup.run_dir / "config.json", stored_config)
+
+
+def _record_stage(run_dir: Path, spec: RunSpec, after_epoch: int, changes: dict) -> None:
+    """config.json records a curriculum stage that began, and its spec is the new one."""
+    config = read_run_config(run_dir)
+    stage = {"after_epoch": after_epoch, "time": _now()}
+    stage["changed"] = {name: list(values) for name, values in changes.items()}
+    config.setdefault("stages", []).append(stage)
+    _update_spec(config, spec, changes)
+    _write_json(run_dir / "config.json", config)
 
 
 def _restore(
@@ -860,8 +975,13 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
     extra = f" (reward: collision penalty {penalty:g} per contact step, not in the paper)"
     events.message(f"building the {spec.name} env{extra if penalty else ''} ...")
     if setup.changes:
-        changed = ", ".join(f"{n} {old!r} -> {new!r}" for n, (old, new) in setup.changes.items())
-        events.message(f"resuming with changed settings: {changed}")
+        events.message(f"resuming with changed settings: {describe_changes(setup.changes)}")
+    if spec.curriculum:
+        stages = "; ".join(
+            f"after epoch {e}: " + ", ".join(f"{k} {v!r}" for k, v in values.items())
+            for e, values in spec.curriculum
+        )
+        events.message(f"curriculum (each stage compiles the epoch again): {stages}")
     env = make_env(spec)
     length = env.episode_length
     stored_config = read_run_config(run_dir) if setup.resume else None
@@ -947,6 +1067,19 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
         events.start(first_epoch, spec.epochs)
         stop = stack.enter_context(GracefulStop())
         for epoch in range(first_epoch + 1, spec.epochs + 1):
+            if spec.curriculum and spec.curriculum[0][0] < epoch:
+                # A stage begins: the same state, trained and evaluated on the new env.
+                spec, changes = spec_after(spec, epoch - 1)
+                cfg = spec.ddpg
+                events.message(
+                    f"curriculum, from epoch {epoch}: {describe_changes(changes)}; compiling ..."
+                )
+                compile_start = time.perf_counter()
+                env = make_env(spec)
+                train_epoch, evaluate = compile_functions(env, cfg, ts, mesh)
+                compile_seconds = time.perf_counter() - compile_start
+                events.message(f"compiled in {compile_seconds:.1f} s")
+                _record_stage(run_dir, spec, epoch - 1, changes)
             if setup.debug_nan_epoch == epoch:
                 ts = _poison(ts)
             start = time.perf_counter()
@@ -966,7 +1099,7 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
                 "episodes": int(ts.episodes),
                 "updates": int(ts.updates),
                 "wall_time": wall_offset + time.perf_counter() - process_start,
-                "compile_seconds": compile_seconds if epoch == first_epoch + 1 else 0.0,
+                "compile_seconds": compile_seconds,  # before this epoch (0: none)
                 "epoch_seconds": epoch_seconds,
                 "eval_seconds": eval_seconds,
                 "env_steps_per_s": train_steps / epoch_seconds,
@@ -988,6 +1121,7 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
             result.records.append(record)
             result.epoch = epoch
             events.epoch(record)
+            compile_seconds = 0.0
             if stop.requested:
                 result.stopped_by = stop.signum
                 break

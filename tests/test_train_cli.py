@@ -192,6 +192,13 @@ def test_resume_of_a_finished_run_trains_nothing(runs, jax_cache):
         (["--buffer-size", "8"], "--buffer-size: buffer_size: 8 transitions hold 0 episodes"),
         (["--scenario", "s2"], "--scenario applies to --env fetch only"),
         (["--buffer-size", "1e13"], "with this buffer at most"),
+        (["--curriculum", "3"], "--curriculum: expected EPOCH:NAME=VALUE"),
+        (["--curriculum", "1:action-cost=x"], "--curriculum: expected EPOCH:NAME=VALUE"),
+        (["--curriculum", "1:collision-penalty=3"], "of --env point may set --action-cost, got"),
+        (["--epochs", "2", "--curriculum", "2:action-cost=1"], "after an epoch in [1, 2)"),
+        (["--curriculum", "1:action-cost=-1"], "the stage after epoch 1: --action-cost must be"),
+        (["--action-cost", "-1"], "--action-cost must be finite and >= 0"),
+        (["--env", "fetch", "--action-cost", "1"], "--action-cost applies to --env point only"),
     ],
 )
 def test_bad_arguments_fail_with_one_line_and_create_nothing(tmp_path, jax_cache, args, message):
@@ -514,6 +521,76 @@ def test_a_resume_keeps_reward_bounds_that_were_given(tmp_path):
     setup = run_lib.plan_run({"resume": str(run_dir), "collision_penalty": 3.0}, backend="gpu")
     assert setup.spec.ddpg.reward_min == -10.0
     assert setup.changes == {"collision_penalty": (1.0, 3.0)}
+
+
+def test_curriculum_stages_move_into_the_spec_with_the_reward_bounds(tmp_path):
+    spec = run_lib.build_spec({
+        "scenario": "s2", "epochs": 20,
+        "curriculum": [(10, {"collision_penalty": 5.0}),
+                       (5, {"collision_penalty": 3.0, "obstacle_clearance": 0.0})],
+    })  # fmt: skip
+    assert [e for e, _ in spec.curriculum] == [5, 10]  # sorted
+    assert run_lib.RunSpec.from_dict(spec.to_dict()) == spec  # config.json round trip
+    assert run_lib.spec_after(spec, 4) == (spec, {})
+    mid, changes = run_lib.spec_after(spec, 7)
+    assert mid.env_config["collision_penalty"] == 3.0 and mid.env_config["obstacle_clearance"] == 0
+    assert mid.ddpg.reward_min == -5.0 and mid.curriculum == ((10, {"collision_penalty": 5.0}),)
+    assert changes == {
+        "collision_penalty": (1.0, 3.0), "obstacle_clearance": (0.03, 0.0), "reward_min": (-3.0, -5.0)
+    }  # fmt: skip
+    end, changes = run_lib.spec_after(spec, 10)
+    assert end == run_lib.spec_after(mid, 10)[0] and end.curriculum == ()
+    assert end.ddpg.reward_min == -7.0 and changes["reward_min"] == (-3.0, -7.0)
+
+    def plan(*stages, **options):
+        options = {"scenario": "s2", "epochs": 20, "run_dir": str(tmp_path / "new"), **options}
+        return run_lib.plan_run({**options, "curriculum": list(stages)}, backend="gpu")
+
+    assert plan((5, {"collision_penalty": 3.0})).spec.curriculum[0][0] == 5
+    with pytest.raises(run_lib.RunError, match="stage after epoch 5: --obstacle-clearance"):
+        plan((5, {"obstacle_clearance": 0.5}))
+    with pytest.raises(run_lib.RunError, match="may set --collision-penalty, --obstacle-clearance"):
+        plan((5, {"batch_size": 64}))
+    with pytest.raises(run_lib.RunError, match="two stages begin after the same epoch"):
+        plan((5, {"collision_penalty": 3.0}), (5, {"obstacle_clearance": 0.0}))
+    # Stored runs from before the field read as without a curriculum.
+    stored = spec.to_dict()
+    del stored["curriculum"]
+    assert run_lib.RunSpec.from_dict(stored).curriculum == ()
+
+
+def test_curriculum_stages_begin_in_the_run_and_on_resume_alike(tmp_path, jax_cache):
+    """A stage begins after its epoch in the running process (new env, new compile,
+    same state) or, when the run stopped there, as the resume starts: both
+    give the same run (buffer saved), and config.json ends with the last values."""
+    stages = ["--curriculum", "1:action-cost=0.5", "--curriculum", "2:action-cost=1"]
+    straight, split = tmp_path / "straight", tmp_path / "split"
+    code, out, err = cli(*POINT, "--epochs", 3, "--save-buffer", *stages, "--run-dir", straight,
+                         cache=jax_cache)  # fmt: skip
+    assert code == 0, err
+    assert "curriculum, from epoch 2: action_cost 0.0 -> 0.5, reward_min -1.0 -> -2.0" in out
+    assert "curriculum, from epoch 3: action_cost 0.5 -> 1.0, reward_min -2.0 -> -3.0" in out
+    config = json.loads((straight / "config.json").read_text())
+    assert config["spec"]["env_config"]["action_cost"] == 1.0
+    assert config["spec"]["ddpg"]["reward_min"] == -3.0 and config["spec"]["curriculum"] == []
+    assert [s["after_epoch"] for s in config["stages"]] == [1, 2]
+    rows = read_metrics_csv(straight / "metrics.csv")
+    # The rollouts pay the new action cost: returns fall by about T * cost * E|a|^2.
+    returns = [float(r["rollout/return"]) for r in rows]
+    assert returns[2] < returns[1] < returns[0], returns
+    assert [float(r["compile_seconds"]) > 0 for r in rows] == [True, True, True]
+
+    code, out, err = cli(*POINT, "--epochs", 3, "--save-buffer", *stages, "--run-dir", split,
+                         "--time-limit", 1e-3, cache=jax_cache)  # fmt: skip
+    assert code == 0 and "time limit reached after epoch 1 of 3" in out, err
+    code, out, err = cli("--resume", split, cache=jax_cache)
+    assert code == 0, err
+    assert "resuming with changed settings: action_cost 0.0 -> 0.5, reward_min -1.0 -> -2.0" in out
+    assert "curriculum, from epoch 3: action_cost 0.5 -> 1.0" in out
+    resumed = json.loads((split / "config.json").read_text())
+    assert resumed["resumes"][-1]["changed"]["action_cost"] == [0.0, 0.5]
+    assert resumed["spec"] == config["spec"]
+    assert without_timing(read_metrics_csv(split / "metrics.csv")) == without_timing(rows)
 
 
 def checkpoint_buffers(run_dir: Path) -> dict[int, bool]:
