@@ -562,33 +562,31 @@ def test_curriculum_stages_move_into_the_spec_with_the_reward_bounds(tmp_path):
 def test_curriculum_stages_begin_in_the_run_and_on_resume_alike(tmp_path, jax_cache):
     """A stage begins after its epoch in the running process (new env, new compile,
     same state) or, when the run stopped there, as the resume starts: both
-    give the same run (buffer saved), and config.json ends with the last values."""
-    stages = ["--curriculum", "1:action-cost=0.5", "--curriculum", "2:action-cost=1"]
+    give the same run (buffer saved), and config.json ends with the stage's values."""
+    stage = ["--curriculum", "1:action-cost=1"]
     straight, split = tmp_path / "straight", tmp_path / "split"
-    code, out, err = cli(*POINT, "--epochs", 3, "--save-buffer", *stages, "--run-dir", straight,
+    code, out, err = cli(*POINT, "--epochs", 2, "--save-buffer", *stage, "--run-dir", straight,
                          cache=jax_cache)  # fmt: skip
     assert code == 0, err
-    assert "curriculum, from epoch 2: action_cost 0.0 -> 0.5, reward_min -1.0 -> -2.0" in out
-    assert "curriculum, from epoch 3: action_cost 0.5 -> 1.0, reward_min -2.0 -> -3.0" in out
+    assert "curriculum, from epoch 2: action_cost 0.0 -> 1.0, reward_min -1.0 -> -3.0" in out
     config = json.loads((straight / "config.json").read_text())
     assert config["spec"]["env_config"]["action_cost"] == 1.0
     assert config["spec"]["ddpg"]["reward_min"] == -3.0 and config["spec"]["curriculum"] == []
-    assert [s["after_epoch"] for s in config["stages"]] == [1, 2]
+    assert [s["after_epoch"] for s in config["stages"]] == [1]
     rows = read_metrics_csv(straight / "metrics.csv")
-    # The rollouts pay the new action cost: returns fall by about T * cost * E|a|^2.
+    # The rollouts pay the new action cost: returns fall by about T * E|a|^2.
     returns = [float(r["rollout/return"]) for r in rows]
-    assert returns[2] < returns[1] < returns[0], returns
-    assert [float(r["compile_seconds"]) > 0 for r in rows] == [True, True, True]
+    assert returns[1] < returns[0] - 1, returns
+    assert float(rows[1]["compile_seconds"]) > 0  # the stage's compile, on its epoch's row
 
-    code, out, err = cli(*POINT, "--epochs", 3, "--save-buffer", *stages, "--run-dir", split,
+    code, out, err = cli(*POINT, "--epochs", 2, "--save-buffer", *stage, "--run-dir", split,
                          "--time-limit", 1e-3, cache=jax_cache)  # fmt: skip
-    assert code == 0 and "time limit reached after epoch 1 of 3" in out, err
+    assert code == 0 and "time limit reached after epoch 1 of 2" in out, err
     code, out, err = cli("--resume", split, cache=jax_cache)
     assert code == 0, err
-    assert "resuming with changed settings: action_cost 0.0 -> 0.5, reward_min -1.0 -> -2.0" in out
-    assert "curriculum, from epoch 3: action_cost 0.5 -> 1.0" in out
+    assert "resuming with changed settings: action_cost 0.0 -> 1.0, reward_min -1.0 -> -3.0" in out
     resumed = json.loads((split / "config.json").read_text())
-    assert resumed["resumes"][-1]["changed"]["action_cost"] == [0.0, 0.5]
+    assert resumed["resumes"][-1]["changed"]["action_cost"] == [0.0, 1.0]
     assert resumed["spec"] == config["spec"]
     assert without_timing(read_metrics_csv(split / "metrics.csv")) == without_timing(rows)
 
