@@ -974,8 +974,6 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
     penalty = spec.env_config.get("collision_penalty", 0.0) if spec.env == "fetch" else 0.0
     extra = f" (reward: collision penalty {penalty:g} per contact step, not in the paper)"
     events.message(f"building the {spec.name} env{extra if penalty else ''} ...")
-    if setup.changes:
-        events.message(f"resuming with changed settings: {describe_changes(setup.changes)}")
     if spec.curriculum:
         stages = "; ".join(
             f"after epoch {e}: " + ", ".join(f"{k} {v!r}" for k, v in values.items())
@@ -1020,6 +1018,8 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
                 "pass --epochs N to train further"
             )
             return RunResult(run_dir=run_dir, epoch=latest)
+        if setup.changes:
+            events.message(f"resuming with changed settings: {describe_changes(setup.changes)}")
         if latest is None:
             ts, wall_offset = init(key), 0.0
         else:

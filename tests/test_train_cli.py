@@ -470,11 +470,11 @@ def test_fetch_s2_dense_run_on_cpu_writes_logs_and_a_checkpoint(tmp_path, jax_ca
     code, _, err = cli("--resume", run_dir, "--scenario", "s1", cache=jax_cache)
     assert code == 2 and err.count("\n") == 1 and "scenario 's2' (stored) vs 's1'" in err, err
     assert snapshot(run_dir) == before
-    # A changeable field passes the check; the run is done, so nothing is written.
+    # A changeable field passes the check; the run is done, so nothing changes.
     code, out, err = cli("--resume", run_dir, "--collision-penalty", 3, cache=jax_cache)
     assert code == 0, err
-    assert "resuming with changed settings: collision_penalty 1.0 -> 3.0" in out
     assert "already finished 1 of 1 epochs" in out and snapshot(run_dir) == before
+    assert "resuming with changed settings" not in out
 
 
 def stored_s2_run(tmp_path: Path, **options) -> Path:
