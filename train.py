@@ -214,7 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="RUN_DIR",
         help="continue the run in RUN_DIR (or --run-dir) from its last checkpoint; "
         "--epochs sets the new total; --collision-penalty and --obstacle-clearance may "
-        "change (a curriculum), nothing else",
+        "change (a curriculum; --env point: --action-cost), nothing else",
     )
     run.add_argument(
         "--curriculum",

@@ -266,8 +266,10 @@ def config_digest(spec: run_lib.RunSpec) -> str:
     Runs with the same digest differ only in their training seed.
     """
     values = spec.to_dict()
-    for key in ("seed", "epochs", "save_buffer"):
+    for key in ("seed", "epochs", "save_buffer", "stages_begun"):
         values.pop(key, None)
+    if not values["curriculum"]:
+        del values["curriculum"]  # as before the field: earlier runs keep their digest
     return hashlib.sha256(json.dumps(values, sort_keys=True).encode()).hexdigest()[:12]
 
 

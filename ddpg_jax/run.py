@@ -104,10 +104,16 @@ class RunSpec:
     seed: int
     epochs: int  # total epochs of the run (a resume may raise it)
     save_buffer: bool  # checkpoints hold the replay buffer
-    # The stages still to come: ((epoch, {field: value}), ...), each a set of
-    # RESUME_CHANGEABLE[env] values the run trains with after that epoch (ascending).
-    # env_config holds the values in force; a stage moves into it when it begins.
+    # The schedule given: ((epoch, {field: value}), ...), each a set of
+    # RESUME_CHANGEABLE[env] values the run trains with after that epoch
+    # (ascending). env_config holds the values in force: the first
+    # stages_begun stages have moved into it, the rest are to come.
     curriculum: tuple = ()
+    stages_begun: int = 0
+
+    @property
+    def pending_stages(self) -> tuple:
+        return self.curriculum[self.stages_begun :]
 
     @property
     def episode_length(self) -> int:
@@ -148,6 +154,7 @@ class RunSpec:
             epochs=int(values["epochs"]),
             save_buffer=bool(values["save_buffer"]),
             curriculum=tuple((int(e), dict(v)) for e, v in values.get("curriculum", ())),
+            stages_begun=int(values.get("stages_begun", 0)),
         )
 
 
@@ -268,6 +275,7 @@ def build_spec(options: Mapping[str, Any], base: RunSpec | None = None) -> RunSp
         curriculum = _check_curriculum(options["curriculum"], env_name, epochs)
     else:
         curriculum = base.curriculum if base is not None else ()
+    stages_begun = base.stages_begun if base is not None and curriculum == base.curriculum else 0
     return RunSpec(
         env=env_name,
         env_config=env_dict,
@@ -277,6 +285,7 @@ def build_spec(options: Mapping[str, Any], base: RunSpec | None = None) -> RunSp
         epochs=epochs,
         save_buffer=save_buffer,
         curriculum=curriculum,
+        stages_begun=stages_begun,
     )
 
 
@@ -383,12 +392,13 @@ def spec_after(spec: RunSpec, epoch: int) -> tuple[RunSpec, dict]:
     """(spec, changes): the spec with the curriculum stages that begin by ``epoch``
     moved into its env config (the reward bounds follow, as on a resume)."""
     changes = {}
-    while spec.curriculum and spec.curriculum[0][0] <= epoch:
-        (begins, values), rest = spec.curriculum[0], spec.curriculum[1:]
+    while spec.pending_stages and spec.pending_stages[0][0] <= epoch:
+        begins, values = spec.pending_stages[0]
         try:
-            spec, step = resumed_spec(dataclasses.replace(spec, curriculum=rest), values)
+            spec, step = resumed_spec(spec, values)
         except RunError as e:
             raise RunError(f"--curriculum: the stage after epoch {begins}: {e}") from None
+        spec = dataclasses.replace(spec, stages_begun=spec.stages_begun + 1)
         changes = merge_changes(changes, step)
     return spec, changes
 
@@ -404,7 +414,9 @@ def small_cpu_spec(spec: RunSpec) -> RunSpec:
         spec.ddpg, **SMALL_CPU_DDPG, buffer_size=min(spec.ddpg.buffer_size, SMALL_CPU_BUFFER)
     )
     # One epoch: no curriculum stage begins (spec_after has checked them).
-    return dataclasses.replace(spec, env_config=env_config, ddpg=ddpg, epochs=1, curriculum=())
+    return dataclasses.replace(
+        spec, env_config=env_config, ddpg=ddpg, epochs=1, curriculum=(), stages_begun=0
+    )
 
 
 # ------------------------------------------------------------ planning
@@ -432,6 +444,9 @@ class Setup:
     devices: int = 1  # local devices the envs and the buffer are spread over (data parallel)
     # A resume's changed fields (RESUME_CHANGEABLE's and the reward bounds): name -> (old, new).
     changes: dict = dataclasses.field(default_factory=dict)
+    # Of those, what curriculum stages that the checkpoint had passed changed (they begin
+    # as the resume starts: the process stopped before it recorded them).
+    stage_changes: dict = dataclasses.field(default_factory=dict)
 
 
 def holds_run(run_dir: Path) -> bool:
@@ -509,19 +524,28 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
         # A stage whose epoch the checkpoint has passed (the process stopped as it
         # began) begins now, before the options: what they change wins.
         stored, begun = spec_after(stored, _checkpointed_epoch(run_dir, stored))
+        if "curriculum" in options:
+            epochs = options.get("epochs", stored.epochs)
+            given = _check_curriculum(options["curriculum"], stored.env, epochs)
+            if given != stored.curriculum:
+                raise RunError(
+                    f"--curriculum: {run_dir}'s schedule is part of the run and a resume "
+                    "keeps it; resume without --curriculum or start a new --run-dir"
+                )
         try:
             requested, changes = resumed_spec(stored, options)
         except RunError as e:
             raise RunError(f"{run_dir} holds a run with another configuration: {e}") from None
-        changes = merge_changes(begun, changes)
         _check_divisible(requested, devices)
         return Setup(
             spec=requested,
             run_dir=run_dir,
             resume=True,
             args=args,
+            notice=_curriculum_notice(requested, changes),
             devices=devices,
-            changes=changes,
+            changes=merge_changes(begun, changes),
+            stage_changes=begun,
             **control,
         )
 
@@ -552,9 +576,20 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
     )
 
 
+def _curriculum_notice(spec: RunSpec, changes: dict) -> str | None:
+    """What a resume should know of the stages to come: those it overrides or cuts off."""
+    notes = []
+    for begins, values in spec.pending_stages:
+        if begins >= spec.epochs:
+            notes.append(f"the stage after epoch {begins} is past --epochs {spec.epochs}")
+        elif again := [_flag(name) for name in values if name in changes]:
+            notes.append(f"the stage after epoch {begins} sets {', '.join(again)} again")
+    return f"note (curriculum): {'; '.join(notes)}" if notes else None
+
+
 def _checkpointed_epoch(run_dir: Path, spec: RunSpec) -> int:
     """The run's newest checkpoint epoch (0: none); read only when a stage is pending."""
-    if not spec.curriculum or not (run_dir / "checkpoints").is_dir():
+    if not spec.pending_stages or not (run_dir / "checkpoints").is_dir():
         return 0
     from ddpg_jax.checkpoint import latest_epoch_read_only
 
@@ -864,16 +899,16 @@ def _write_new_config(setup: Setup, env) -> None:
 
 
 def _update_spec(stored_config: dict, spec: RunSpec, changes: dict) -> None:
-    """config.json's spec takes the changed fields and the pending curriculum of ``spec``
-    (the rest stays as written, as older versions wrote it)."""
+    """config.json's spec takes the changed fields and the curriculum's progress of
+    ``spec`` (the rest stays as written, as older versions wrote it)."""
     stored = stored_config["spec"]
     for name in changes:
         if name in DDPG_FIELDS:
             stored["ddpg"][name] = getattr(spec.ddpg, name)
         else:
             stored["env_config"][name] = spec.env_config[name]
-    if spec.curriculum or "curriculum" in stored:
-        stored["curriculum"] = json.loads(json.dumps(spec.curriculum))
+    if spec.curriculum:
+        stored.update(stages_begun=spec.stages_begun)
 
 
 def _record_resume(setup: Setup, stored_config: dict, from_epoch: int) -> None:
@@ -882,17 +917,23 @@ def _record_resume(setup: Setup, stored_config: dict, from_epoch: int) -> None:
     if setup.changes:
         resume["changed"] = {name: list(values) for name, values in setup.changes.items()}
     stored_config.setdefault("resumes", []).append(resume)
+    if setup.stage_changes:
+        _append_stage(stored_config, from_epoch, setup.stage_changes)
     stored_config["spec"].update(epochs=setup.spec.epochs, save_buffer=setup.spec.save_buffer)
     _update_spec(stored_config, setup.spec, setup.changes)
     _write_json(setup.run_dir / "config.json", stored_config)
 
 
-def _record_stage(run_dir: Path, spec: RunSpec, after_epoch: int, changes: dict) -> None:
-    """config.json records a curriculum stage that began, and its spec is the new one."""
-    config = read_run_config(run_dir)
+def _append_stage(config: dict, after_epoch: int, changes: dict) -> None:
     stage = {"after_epoch": after_epoch, "time": _now()}
     stage["changed"] = {name: list(values) for name, values in changes.items()}
     config.setdefault("stages", []).append(stage)
+
+
+def _record_stage(run_dir: Path, spec: RunSpec, after_epoch: int, changes: dict) -> None:
+    """config.json records a curriculum stage that began, and its spec is the new one."""
+    config = read_run_config(run_dir)
+    _append_stage(config, after_epoch, changes)
     _update_spec(config, spec, changes)
     _write_json(run_dir / "config.json", config)
 
@@ -974,10 +1015,10 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
     penalty = spec.env_config.get("collision_penalty", 0.0) if spec.env == "fetch" else 0.0
     extra = f" (reward: collision penalty {penalty:g} per contact step, not in the paper)"
     events.message(f"building the {spec.name} env{extra if penalty else ''} ...")
-    if spec.curriculum:
+    if spec.pending_stages:
         stages = "; ".join(
             f"after epoch {e}: " + ", ".join(f"{k} {v!r}" for k, v in values.items())
-            for e, values in spec.curriculum
+            for e, values in spec.pending_stages
         )
         events.message(f"curriculum (each stage compiles the epoch again): {stages}")
     env = make_env(spec)
@@ -1067,7 +1108,7 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
         events.start(first_epoch, spec.epochs)
         stop = stack.enter_context(GracefulStop())
         for epoch in range(first_epoch + 1, spec.epochs + 1):
-            if spec.curriculum and spec.curriculum[0][0] < epoch:
+            if spec.pending_stages and spec.pending_stages[0][0] < epoch:
                 # A stage begins: the same state, trained and evaluated on the new env.
                 spec, changes = spec_after(spec, epoch - 1)
                 cfg = spec.ddpg

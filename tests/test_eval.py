@@ -5,6 +5,7 @@ the MJX Fetch env is never built here."""
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import importlib.util
 import io
 import json
@@ -366,3 +367,14 @@ def test_the_committed_trained_run_loads_as_the_readme_uses_it():
     std = np.asarray(policy.normalizer.std["observation"])
     assert not np.allclose(std, 1.0) and not np.allclose(mean["observation"], 0.0)  # trained
     assert all(np.isfinite(np.asarray(m)).all() for m in mean.values())
+
+
+def test_config_digest_of_runs_from_before_the_curriculum_is_unchanged():
+    """eval.json files written before RunSpec had a curriculum keep grouping with new ones."""
+    for name in ("s2-sparse-penalty1-2048envs", "s2-sparse-penalty3-2048envs"):
+        run_dir = ROOT / "benchmarks" / "trained" / name
+        spec = run_lib.RunSpec.from_dict(json.loads((run_dir / "config.json").read_text())["spec"])
+        stored = json.loads((run_dir / "eval.json").read_text())["config_digest"]
+        assert evaluation.config_digest(spec) == stored
+        scheduled = dataclasses.replace(spec, curriculum=((5, {"collision_penalty": 3.0}),))
+        assert evaluation.config_digest(scheduled) != stored

@@ -534,12 +534,14 @@ def test_curriculum_stages_move_into_the_spec_with_the_reward_bounds(tmp_path):
     assert run_lib.spec_after(spec, 4) == (spec, {})
     mid, changes = run_lib.spec_after(spec, 7)
     assert mid.env_config["collision_penalty"] == 3.0 and mid.env_config["obstacle_clearance"] == 0
-    assert mid.ddpg.reward_min == -5.0 and mid.curriculum == ((10, {"collision_penalty": 5.0}),)
+    assert mid.ddpg.reward_min == -5.0 and mid.stages_begun == 1
+    assert mid.pending_stages == ((10, {"collision_penalty": 5.0}),)
     assert changes == {
         "collision_penalty": (1.0, 3.0), "obstacle_clearance": (0.03, 0.0), "reward_min": (-3.0, -5.0)
     }  # fmt: skip
     end, changes = run_lib.spec_after(spec, 10)
-    assert end == run_lib.spec_after(mid, 10)[0] and end.curriculum == ()
+    assert end == run_lib.spec_after(mid, 10)[0] and end.pending_stages == ()
+    assert end.curriculum == spec.curriculum  # the schedule stays: it is the run's identity
     assert end.ddpg.reward_min == -7.0 and changes["reward_min"] == (-3.0, -7.0)
 
     def plan(*stages, **options):
@@ -553,10 +555,26 @@ def test_curriculum_stages_move_into_the_spec_with_the_reward_bounds(tmp_path):
         plan((5, {"batch_size": 64}))
     with pytest.raises(run_lib.RunError, match="two stages begin after the same epoch"):
         plan((5, {"collision_penalty": 3.0}), (5, {"obstacle_clearance": 0.0}))
-    # Stored runs from before the field read as without a curriculum.
+    # Stored runs from before the fields read as without a curriculum.
     stored = spec.to_dict()
-    del stored["curriculum"]
+    del stored["curriculum"], stored["stages_begun"]
     assert run_lib.RunSpec.from_dict(stored).curriculum == ()
+
+
+def test_a_resume_keeps_the_schedule_and_says_what_it_overrides(tmp_path):
+    run_dir = stored_s2_run(tmp_path, epochs=20, curriculum=[(5, {"collision_penalty": 3.0})])
+
+    def plan(**options):
+        return run_lib.plan_run({"resume": str(run_dir), **options}, backend="gpu")
+
+    assert plan().notice is None and plan().spec.pending_stages[0][0] == 5  # no checkpoint yet
+    assert (
+        "stage after epoch 5 sets --collision-penalty again" in plan(collision_penalty=2.0).notice
+    )
+    assert "stage after epoch 5 is past --epochs 4" in plan(epochs=4).notice
+    assert plan(curriculum=[(5, {"collision_penalty": 3.0})]).spec.curriculum[0][0] == 5
+    with pytest.raises(run_lib.RunError, match="schedule is part of the run"):
+        plan(curriculum=[(8, {"collision_penalty": 3.0})])
 
 
 def test_curriculum_stages_begin_in_the_run_and_on_resume_alike(tmp_path, jax_cache):
@@ -571,8 +589,10 @@ def test_curriculum_stages_begin_in_the_run_and_on_resume_alike(tmp_path, jax_ca
     assert "curriculum, from epoch 2: action_cost 0.0 -> 1.0, reward_min -1.0 -> -3.0" in out
     config = json.loads((straight / "config.json").read_text())
     assert config["spec"]["env_config"]["action_cost"] == 1.0
-    assert config["spec"]["ddpg"]["reward_min"] == -3.0 and config["spec"]["curriculum"] == []
-    assert [s["after_epoch"] for s in config["stages"]] == [1]
+    assert config["spec"]["ddpg"]["reward_min"] == -3.0 and config["spec"]["stages_begun"] == 1
+    assert config["spec"]["curriculum"] == [[1, {"action_cost": 1.0}]]
+    (begun,) = config["stages"]
+    assert begun["after_epoch"] == 1 and begun["changed"]["action_cost"] == [0.0, 1.0]
     rows = read_metrics_csv(straight / "metrics.csv")
     # The rollouts pay the new action cost: returns fall by about T * E|a|^2.
     returns = [float(r["rollout/return"]) for r in rows]
@@ -588,6 +608,7 @@ def test_curriculum_stages_begin_in_the_run_and_on_resume_alike(tmp_path, jax_ca
     resumed = json.loads((split / "config.json").read_text())
     assert resumed["resumes"][-1]["changed"]["action_cost"] == [0.0, 1.0]
     assert resumed["spec"] == config["spec"]
+    assert [s["after_epoch"] for s in resumed["stages"]] == [1]  # recorded as a stage too
     assert without_timing(read_metrics_csv(split / "metrics.csv")) == without_timing(rows)
 
 
