@@ -589,13 +589,11 @@ def _curriculum_notice(spec: RunSpec, changes: dict) -> str | None:
 
 def _checkpointed_epoch(run_dir: Path, spec: RunSpec) -> int:
     """The run's newest checkpoint epoch (0: none); read only when a stage is pending."""
-    if not spec.pending_stages or not (run_dir / "checkpoints").is_dir():
+    if not spec.pending_stages:
         return 0
-    from ddpg_jax.checkpoint import latest_epoch_read_only
-
     try:
-        return latest_epoch_read_only(run_dir / "checkpoints")
-    except FileNotFoundError:
+        return latest_checkpoint_epoch(run_dir)
+    except RunError:  # no checkpoint yet
         return 0
 
 
@@ -797,6 +795,15 @@ def compile_functions(env, config: DDPGConfig, ts: TrainState, mesh=None):
     """
     lowered = [function.lower(*args) for function, args in programs(env, config, ts, mesh)]
     return _in_daemon_threads(*(program.compile for program in lowered))
+
+
+def _timed_compile(env, config: DDPGConfig, ts: TrainState, mesh, events: Events):
+    """(train_epoch, evaluate, seconds) of compile_functions, the time reported."""
+    start = time.perf_counter()
+    train_epoch, evaluate = compile_functions(env, config, ts, mesh)
+    seconds = time.perf_counter() - start
+    events.message(f"compiled in {seconds:.1f} s")
+    return train_epoch, evaluate, seconds
 
 
 def programs(env, config: DDPGConfig, ts: TrainState, mesh=None):
@@ -1096,10 +1103,7 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
             f"{compile_hint(spec, jax.default_backend())}; later runs load them from the JAX "
             f"cache{cache}) ..."
         )
-        compile_start = time.perf_counter()
-        train_epoch, evaluate = compile_functions(env, cfg, ts, mesh)
-        compile_seconds = time.perf_counter() - compile_start
-        events.message(f"compiled in {compile_seconds:.1f} s")
+        train_epoch, evaluate, compile_seconds = _timed_compile(env, cfg, ts, mesh, events)
         compiled = {"train epoch": train_epoch, "evaluation": evaluate}
         _check_compiled_memory(compiled, device_shapes[1], events)
 
@@ -1115,11 +1119,8 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
                 events.message(
                     f"curriculum, from epoch {epoch}: {describe_changes(changes)}; compiling ..."
                 )
-                compile_start = time.perf_counter()
                 env = make_env(spec)
-                train_epoch, evaluate = compile_functions(env, cfg, ts, mesh)
-                compile_seconds = time.perf_counter() - compile_start
-                events.message(f"compiled in {compile_seconds:.1f} s")
+                train_epoch, evaluate, compile_seconds = _timed_compile(env, cfg, ts, mesh, events)
                 _record_stage(run_dir, spec, epoch - 1, changes)
             if setup.debug_nan_epoch == epoch:
                 ts = _poison(ts)
