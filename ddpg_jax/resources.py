@@ -75,7 +75,12 @@ def cpu_notice(spec, small=None) -> str:
             f"(~{duration(estimate_cpu_seconds(small))}): {scfg.num_envs} envs, episodes of "
             f"{small.episode_length} steps, {small.epochs} epoch of {scfg.n_cycles} cycle, "
             f"{scfg.n_batches} batches of {scfg.batch_size}, {scfg.n_test_rollouts} test "
-            "episodes.",
+            "episodes."
+            + (
+                f" Its one epoch begins no --curriculum stage ({len(spec.curriculum)} requested)."
+                if spec.curriculum
+                else ""
+            ),
             "  Pass --allow-slow-cpu to run the requested configuration on CPU anyway.",
         ]
     return "\n".join(lines)

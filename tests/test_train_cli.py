@@ -377,6 +377,13 @@ def test_cpu_without_accelerator_runs_a_small_fetch_config_unless_allowed(tmp_pa
     gpu = run_lib.plan_run(options, backend="gpu")
     assert gpu.notice is None and gpu.spec.ddpg.num_envs == default_envs
     assert not (tmp_path / "r").exists()
+    assert "curriculum" not in setup.notice
+    staged = run_lib.plan_run(
+        {**options, "curriculum": [(5, {"collision_penalty": 3.0})]}, backend="cpu"
+    )
+    assert staged.spec.curriculum == () and "begins no --curriculum stage (1 requested)" in (
+        staged.notice
+    )
 
 
 def test_critic_target_clip_follows_the_env_reward_range(tmp_path):
