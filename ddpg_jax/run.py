@@ -818,27 +818,71 @@ def programs(env, config: DDPGConfig, ts: TrainState, mesh=None):
     )
 
 
-def _in_daemon_threads(*functions):
-    results, errors = [None] * len(functions), [None] * len(functions)
+class _Background:
+    """``function()`` in a daemon thread (XLA releases the GIL while it compiles).
 
-    def work(i, function):
+    ``result()`` waits for it in short joins, so that a signal reaches the
+    main thread meanwhile, and re-raises its error in the caller's thread.
+    """
+
+    def __init__(self, function, name: str | None = None):
+        self._value = self._error = None
+        self._thread = threading.Thread(target=self._work, args=(function,), name=name, daemon=True)
+        self._thread.start()
+
+    def _work(self, function) -> None:
         try:
-            results[i] = function()
-        except BaseException as e:  # re-raised in the caller's thread
-            errors[i] = e
+            self._value = function()
+        except BaseException as e:  # re-raised by result()
+            self._error = e
 
-    threads = [
-        threading.Thread(target=work, args=(i, f), daemon=True) for i, f in enumerate(functions)
-    ]
-    for thread in threads:
-        thread.start()
-    for thread in threads:
-        while thread.is_alive():
-            thread.join(0.2)  # short waits: a signal reaches the main thread between them
-    for error in errors:
-        if error is not None:
-            raise error
-    return tuple(results)
+    @property
+    def running(self) -> bool:
+        return self._thread.is_alive()
+
+    def result(self):
+        while self._thread.is_alive():
+            self._thread.join(0.2)
+        if self._error is not None:
+            raise self._error
+        return self._value
+
+
+def _in_daemon_threads(*functions):
+    jobs = [_Background(function) for function in functions]
+    return tuple(job.result() for job in jobs)
+
+
+def _shapes_of(tree):
+    """ShapeDtypeStructs (with shardings) of a tree of arrays: lowering a program for
+    them does not touch the arrays, which a donating epoch may since have consumed."""
+    return jax.tree.map(lambda x: jax.ShapeDtypeStruct(x.shape, x.dtype, sharding=x.sharding), tree)
+
+
+STAGE_COMPILE_THREAD = "curriculum-stage-compile"
+
+
+@dataclasses.dataclass
+class _StageAhead:
+    """The next curriculum stage, its env built and its programs compiled in the
+    background while the epochs before it train (the host waits on the device then)."""
+
+    spec: RunSpec
+    changes: dict
+    job: _Background  # -> (env, train_epoch, evaluate)
+
+    @classmethod
+    def start(cls, spec: RunSpec, ts: TrainState, mesh) -> _StageAhead | None:
+        if not spec.pending_stages:
+            return None
+        stage_spec, changes = spec_after(spec, spec.pending_stages[0][0])
+        shapes = _shapes_of(ts)
+
+        def build():
+            env = make_env(stage_spec)
+            return (env, *compile_functions(env, stage_spec.ddpg, shapes, mesh))
+
+        return cls(stage_spec, changes, _Background(build, name=STAGE_COMPILE_THREAD))
 
 
 def _check_memory(env, config: DDPGConfig, shapes: TrainState, events: Events) -> None:
@@ -1027,7 +1071,9 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
             f"after epoch {e}: " + ", ".join(f"{k} {v!r}" for k, v in values.items())
             for e, values in spec.pending_stages
         )
-        events.message(f"curriculum (each stage compiles the epoch again): {stages}")
+        events.message(
+            "curriculum (each stage's programs compile while the epochs before it train): " + stages
+        )
     env = make_env(spec)
     length = env.episode_length
     stored_config = read_run_config(run_dir) if setup.resume else None
@@ -1111,17 +1157,22 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
         result = RunResult(run_dir=run_dir, epoch=first_epoch)
         events.start(first_epoch, spec.epochs)
         stop = stack.enter_context(GracefulStop())
+        ahead = _StageAhead.start(spec, ts, mesh)
+        stack.push(_finish_stage_compile(lambda: ahead, events))
         for epoch in range(first_epoch + 1, spec.epochs + 1):
             if spec.pending_stages and spec.pending_stages[0][0] < epoch:
-                # A stage begins: the same state, trained and evaluated on the new env.
-                spec, changes = spec_after(spec, epoch - 1)
-                cfg = spec.ddpg
+                # A stage begins: the same state, trained and evaluated on the new env,
+                # whose programs compiled while the epochs before it ran.
+                spec, changes, cfg = ahead.spec, ahead.changes, ahead.spec.ddpg
+                waiting = " (waiting for its compile)" if ahead.job.running else ""
                 events.message(
-                    f"curriculum, from epoch {epoch}: {describe_changes(changes)}; compiling ..."
+                    f"curriculum, from epoch {epoch}: {describe_changes(changes)}{waiting}"
                 )
-                env = make_env(spec)
-                train_epoch, evaluate, compile_seconds = _timed_compile(env, cfg, ts, mesh, events)
+                start = time.perf_counter()
+                env, train_epoch, evaluate = ahead.job.result()
+                compile_seconds = time.perf_counter() - start  # what the stage cost the clock
                 _record_stage(run_dir, spec, epoch - 1, changes)
+                ahead = _StageAhead.start(spec, ts, mesh)
             if setup.debug_nan_epoch == epoch:
                 ts = _poison(ts)
             start = time.perf_counter()
@@ -1171,6 +1222,23 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
                 result.time_limit_reached = True
                 break
     return result
+
+
+def _finish_stage_compile(ahead, events: Events):
+    """An exit callback (ExitStack.push) for a run that stops before the stage it is
+    compiling ahead: it waits for that compile, since a daemon thread still inside XLA
+    while the interpreter shuts down can crash the process. Not after a second Ctrl-C."""
+
+    def finish(exc_type, exc, tb) -> bool:
+        stage = ahead()
+        interrupted = exc_type is not None and not issubclass(exc_type, Exception)
+        if stage is not None and stage.job.running and not interrupted:
+            events.message("finishing the next curriculum stage's compile before exiting ...")
+            with contextlib.suppress(Exception):  # the stage never ran: its error is moot
+                stage.job.result()
+        return False
+
+    return finish
 
 
 # ------------------------------------------------------------ evaluation

@@ -18,9 +18,11 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
+import jax
 import pytest
 
 from ddpg_jax import resources
@@ -617,6 +619,30 @@ def test_curriculum_stages_begin_in_the_run_and_on_resume_alike(tmp_path, jax_ca
     assert resumed["spec"] == config["spec"]
     assert [s["after_epoch"] for s in resumed["stages"]] == [1]  # recorded as a stage too
     assert without_timing(read_metrics_csv(split / "metrics.csv")) == without_timing(rows)
+
+
+def test_a_stage_compiles_in_the_background_and_a_stop_waits_for_it(
+    tmp_path, jax_cache, monkeypatch
+):
+    """The next stage's programs compile in a daemon thread from the start, for the
+    state's shapes; a run that stops before the stage waits for that compile."""
+    calls, original = [], run_lib.compile_functions
+
+    def recorded(env, config, ts, mesh=None):
+        background = threading.current_thread() is not threading.main_thread()
+        calls.append((background, type(jax.tree.leaves(ts)[0]).__name__))
+        if background:
+            time.sleep(2.0)  # still compiling when the one-epoch piece stops
+        return original(env, config, ts, mesh)
+
+    monkeypatch.setattr(run_lib, "compile_functions", recorded)
+    code, out, err = cli(*POINT, "--epochs", 2, "--curriculum", "1:action-cost=1",
+                         "--time-limit", 1e-3, "--run-dir", tmp_path / "r",
+                         cache=jax_cache)  # fmt: skip
+    assert code == 0 and "time limit reached after epoch 1 of 2" in out, err
+    assert calls == [(False, "ArrayImpl"), (True, "ShapeDtypeStruct")]
+    assert "finishing the next curriculum stage's compile before exiting" in out
+    assert run_lib.STAGE_COMPILE_THREAD not in [t.name for t in threading.enumerate()]
 
 
 def checkpoint_buffers(run_dir: Path) -> dict[int, bool]:
