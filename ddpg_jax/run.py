@@ -884,6 +884,22 @@ class _StageAhead:
 
         return cls(stage_spec, changes, _Background(build, name=STAGE_COMPILE_THREAD))
 
+    def programs(self, ts: TrainState, mesh, events: Events):
+        """(env, train_epoch, evaluate, seconds the run waited for them). Should the
+        background compile have failed, the stage compiles here, in the foreground, and
+        a real error shows there."""
+        start = time.perf_counter()
+        try:
+            return (*self.job.result(), time.perf_counter() - start)
+        except Exception as e:
+            events.message(
+                f"warning: the stage's background compile failed ({type(e).__name__}: "
+                f"{str(e).strip()[:200]}); compiling it now"
+            )
+        env = make_env(self.spec)
+        train_epoch, evaluate, _ = _timed_compile(env, self.spec.ddpg, ts, mesh, events)
+        return env, train_epoch, evaluate, time.perf_counter() - start
+
 
 def _check_memory(env, config: DDPGConfig, shapes: TrainState, events: Events) -> None:
     estimate = resources.estimate_memory(env, config, shapes)
@@ -1168,9 +1184,7 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
                 events.message(
                     f"curriculum, from epoch {epoch}: {describe_changes(changes)}{waiting}"
                 )
-                start = time.perf_counter()
-                env, train_epoch, evaluate = ahead.job.result()
-                compile_seconds = time.perf_counter() - start  # what the stage cost the clock
+                env, train_epoch, evaluate, compile_seconds = ahead.programs(ts, mesh, events)
                 _record_stage(run_dir, spec, epoch - 1, changes)
                 ahead = _StageAhead.start(spec, ts, mesh)
             if setup.debug_nan_epoch == epoch:

@@ -645,6 +645,26 @@ def test_a_stage_compiles_in_the_background_and_a_stop_waits_for_it(
     assert run_lib.STAGE_COMPILE_THREAD not in [t.name for t in threading.enumerate()]
 
 
+def test_a_stage_whose_background_compile_fails_compiles_in_the_foreground(
+    tmp_path, jax_cache, monkeypatch
+):
+    original = run_lib.compile_functions
+
+    def failing_in_background(env, config, ts, mesh=None):
+        if threading.current_thread() is not threading.main_thread():
+            raise RuntimeError("RESOURCE_EXHAUSTED while autotuning")
+        return original(env, config, ts, mesh)
+
+    monkeypatch.setattr(run_lib, "compile_functions", failing_in_background)
+    code, out, err = cli(*POINT, "--epochs", 2, "--curriculum", "1:action-cost=1",
+                         "--run-dir", tmp_path / "r", cache=jax_cache)  # fmt: skip
+    assert code == 0, err
+    assert "warning: the stage's background compile failed (RuntimeError: RESOURCE_EXHAUSTED" in out
+    assert out.count("compiled in") == 2  # the first compile, then the stage's, here
+    rows = read_metrics_csv(tmp_path / "r" / "metrics.csv")
+    assert [int(r["epoch"]) for r in rows] == [1, 2] and float(rows[1]["compile_seconds"]) > 0
+
+
 def checkpoint_buffers(run_dir: Path) -> dict[int, bool]:
     with Checkpointer(run_dir / "checkpoints") as ckpt:
         return {e: ckpt.read_meta(e)["has_buffer"] for e in ckpt.epochs()}
