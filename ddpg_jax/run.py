@@ -1282,6 +1282,37 @@ class PolicyCheckpoint:
         return dataclasses.replace(self, spec=spec, env=make_env(spec))
 
 
+def spec_trained_at(stored_config: dict, spec: RunSpec, epoch: int) -> RunSpec:
+    """The spec that trained a run's checkpoint of ``epoch``: ``spec`` (config.json's,
+    the values in force now) with every change recorded after that epoch undone.
+
+    config.json records each change with its old and new values: curriculum
+    stages under ``stages`` (``after_epoch``), resumes under ``resumes``
+    (``from_epoch``). A change after epoch B applies from epoch B + 1, so a
+    checkpoint of epoch <= B predates it; the earliest such change holds the
+    value it was trained with.
+    """
+    records = [(s["after_epoch"], s["changed"]) for s in stored_config.get("stages", ())]
+    records += [
+        (r["from_epoch"], r["changed"])
+        for r in stored_config.get("resumes", ())
+        if r.get("changed")
+    ]
+    trained = {}
+    for boundary, changed in sorted(records, key=lambda record: -record[0]):
+        if boundary >= epoch:
+            trained.update({name: old for name, (old, _new) in changed.items()})
+    if not trained:
+        return spec
+    ddpg = {k: v for k, v in trained.items() if k in DDPG_FIELDS}
+    env_config = {k: v for k, v in trained.items() if k not in DDPG_FIELDS}
+    return dataclasses.replace(
+        spec,
+        env_config={**spec.env_config, **env_config},
+        ddpg=dataclasses.replace(spec.ddpg, **ddpg),
+    )
+
+
 def read_run_spec(run_dir: Path) -> tuple[dict, RunSpec]:
     """(config.json's dict, its RunSpec) of a run; RunError (one line) when there is none."""
     if not run_dir.is_dir():
@@ -1310,6 +1341,10 @@ def latest_checkpoint_epoch(run_dir: str | Path) -> int:
 def load_policy(run_dir: str | Path, epoch: int | None = None) -> PolicyCheckpoint:
     """Reads config.json, rebuilds the env and restores the actor + normaliser (read-only).
 
+    The env is the one the checkpoint trained on (spec_trained_at): for a
+    checkpoint from before a curriculum stage or a resume's change, the
+    values in force then.
+
     Raises RunError (one line) for a missing run, a missing or unreadable
     checkpoint, or one that does not fit the env rebuilt from config.json.
     """
@@ -1330,6 +1365,9 @@ def load_policy(run_dir: str | Path, epoch: int | None = None) -> PolicyCheckpoi
         text = str(e).strip()
         first = text.splitlines()[0] if text else type(e).__name__
         raise RunError(f"cannot restore the checkpoint in {checkpoints}: {first}") from None
+    trained = spec_trained_at(stored, spec, epoch)
+    if trained != spec:  # a curriculum stage or a resume changed the env after this epoch
+        spec, env = trained, make_env(trained)
     return PolicyCheckpoint(
         run_dir=run_dir,
         spec=spec,

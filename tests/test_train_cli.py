@@ -586,6 +586,25 @@ def test_a_resume_keeps_the_schedule_and_says_what_it_overrides(tmp_path):
         plan(curriculum=[(8, {"collision_penalty": 3.0})])
 
 
+def test_spec_trained_at_undoes_the_changes_recorded_after_the_epoch():
+    spec = run_lib.plan_run({"scenario": "s2", "collision_penalty": 5.0}, backend="gpu").spec
+    stored = {
+        "stages": [{"after_epoch": 10, "changed": {"collision_penalty": [1.0, 3.0]}}],
+        "resumes": [
+            {"from_epoch": 4, "epochs": 50},
+            {"from_epoch": 10, "changed": {"collision_penalty": [1.0, 3.0]}},
+            {"from_epoch": 20, "changed": {"collision_penalty": [3.0, 5.0],
+                                           "reward_min": [-5.0, -7.0]}},
+        ],
+    }  # fmt: skip
+    at = {e: run_lib.spec_trained_at(stored, spec, e) for e in (5, 10, 11, 20, 21)}
+    assert {e: s.env_config["collision_penalty"] for e, s in at.items()} == {
+        5: 1.0, 10: 1.0, 11: 3.0, 20: 3.0, 21: 5.0
+    }  # fmt: skip
+    assert at[20].ddpg.reward_min == -5.0 and at[21] is spec
+    assert run_lib.spec_trained_at({}, spec, 1) is spec
+
+
 def test_curriculum_stages_begin_in_the_run_and_on_resume_alike(tmp_path, jax_cache):
     """A stage begins after its epoch in the running process (new env, new compile,
     same state) or, when the run stopped there, as the resume starts: both
@@ -607,6 +626,10 @@ def test_curriculum_stages_begin_in_the_run_and_on_resume_alike(tmp_path, jax_ca
     returns = [float(r["rollout/return"]) for r in rows]
     assert returns[1] < returns[0] - 1, returns
     assert float(rows[1]["compile_seconds"]) > 0  # the stage's compile, on its epoch's row
+    # Each checkpoint is evaluated on the env it trained on.
+    before, after = run_lib.load_policy(straight, epoch=1), run_lib.load_policy(straight)
+    assert before.spec.env_config["action_cost"] == 0.0 and before.spec.ddpg.reward_min == -1.0
+    assert after.epoch == 2 and after.spec.env_config["action_cost"] == 1.0
 
     code, out, err = cli(*POINT, "--epochs", 2, "--save-buffer", *stage, "--run-dir", split,
                          "--time-limit", 1e-3, cache=jax_cache)  # fmt: skip
