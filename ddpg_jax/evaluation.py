@@ -310,8 +310,9 @@ def evaluate_run(
     check_counts(episodes, chunk)
     if reuse:  # decided from config.json and the checkpoint index: no env, no restore
         run_dir = Path(run_dir)
-        _, spec = run_lib.read_run_spec(run_dir)
+        config, spec = run_lib.read_run_spec(run_dir)
         epoch = run_lib.latest_checkpoint_epoch(run_dir)
+        spec = run_lib.spec_trained_at(config, spec, epoch)  # as load_policy's
         stored = matching_record(run_dir, epoch, episodes, seed)
         if stored is not None:
             return {**stored, "run_dir": str(run_dir), **_identity(spec), "reused": True}
