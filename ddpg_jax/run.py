@@ -869,7 +869,7 @@ class _StageAhead:
 
     spec: RunSpec
     changes: dict
-    job: _Background  # -> (env, train_epoch, evaluate)
+    job: _Background  # -> (env, train_epoch, evaluate, seconds it took)
 
     @classmethod
     def start(cls, spec: RunSpec, ts: TrainState, mesh) -> _StageAhead | None:
@@ -879,8 +879,10 @@ class _StageAhead:
         shapes = _shapes_of(ts)
 
         def build():
+            start = time.perf_counter()
             env = make_env(stage_spec)
-            return (env, *compile_functions(env, stage_spec.ddpg, shapes, mesh))
+            programs = compile_functions(env, stage_spec.ddpg, shapes, mesh)
+            return env, *programs, time.perf_counter() - start
 
         return cls(stage_spec, changes, _Background(build, name=STAGE_COMPILE_THREAD))
 
@@ -890,7 +892,10 @@ class _StageAhead:
         a real error shows there."""
         start = time.perf_counter()
         try:
-            return (*self.job.result(), time.perf_counter() - start)
+            env, train_epoch, evaluate, took = self.job.result()
+            waited = time.perf_counter() - start
+            events.message(f"compiled in the background in {took:.1f} s (waited {waited:.1f} s)")
+            return env, train_epoch, evaluate, waited
         except Exception as e:
             events.message(
                 f"warning: the stage's background compile failed ({type(e).__name__}: "

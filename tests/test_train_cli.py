@@ -615,6 +615,7 @@ def test_curriculum_stages_begin_in_the_run_and_on_resume_alike(tmp_path, jax_ca
                          cache=jax_cache)  # fmt: skip
     assert code == 0, err
     assert "curriculum, from epoch 2: action_cost 0.0 -> 1.0, reward_min -1.0 -> -3.0" in out
+    assert "compiled in the background in" in out
     config = json.loads((straight / "config.json").read_text())
     assert config["spec"]["env_config"]["action_cost"] == 1.0
     assert config["spec"]["ddpg"]["reward_min"] == -3.0 and config["spec"]["stages_begun"] == 1
