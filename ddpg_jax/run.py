@@ -47,7 +47,7 @@ import jax.numpy as jnp
 
 from ddpg_jax import parallel, resources
 from ddpg_jax import replay as replay_lib
-from ddpg_jax.checkpoint import Checkpointer
+from ddpg_jax.checkpoint import Checkpointer, abstract_like
 from ddpg_jax.config import DDPGConfig, paper_epochs, preset
 from ddpg_jax.point_env import PointReach
 from ddpg_jax.run_logging import MetricsCSV, TensorBoardLog
@@ -853,12 +853,6 @@ def _in_daemon_threads(*functions):
     return tuple(job.result() for job in jobs)
 
 
-def _shapes_of(tree):
-    """ShapeDtypeStructs (with shardings) of a tree of arrays: lowering a program for
-    them does not touch the arrays, which a donating epoch may since have consumed."""
-    return jax.tree.map(lambda x: jax.ShapeDtypeStruct(x.shape, x.dtype, sharding=x.sharding), tree)
-
-
 STAGE_COMPILE_THREAD = "curriculum-stage-compile"
 
 
@@ -876,7 +870,9 @@ class _StageAhead:
         if not spec.pending_stages:
             return None
         stage_spec, changes = spec_after(spec, spec.pending_stages[0][0])
-        shapes = _shapes_of(ts)
+        # Lowered for the state's shapes and shardings, not its arrays, which a
+        # donating epoch consumes while this compiles.
+        shapes = abstract_like(ts)
 
         def build():
             start = time.perf_counter()
@@ -1357,6 +1353,9 @@ def load_policy(run_dir: str | Path, epoch: int | None = None) -> PolicyCheckpoi
 
     run_dir = Path(run_dir)
     stored, spec = read_run_spec(run_dir)
+    if epoch is None:
+        epoch = latest_checkpoint_epoch(run_dir)
+    spec = spec_trained_at(stored, spec, epoch)
     env = make_env(spec)
     _check_stored_sizes(stored, env, run_dir)
     init = functools.partial(init_train_state, env=env, config=spec.ddpg)
@@ -1370,9 +1369,6 @@ def load_policy(run_dir: str | Path, epoch: int | None = None) -> PolicyCheckpoi
         text = str(e).strip()
         first = text.splitlines()[0] if text else type(e).__name__
         raise RunError(f"cannot restore the checkpoint in {checkpoints}: {first}") from None
-    trained = spec_trained_at(stored, spec, epoch)
-    if trained != spec:  # a curriculum stage or a resume changed the env after this epoch
-        spec, env = trained, make_env(trained)
     return PolicyCheckpoint(
         run_dir=run_dir,
         spec=spec,
