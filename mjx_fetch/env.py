@@ -203,7 +203,7 @@ class FetchPickAndPlace:
             return d, jnp.maximum(hit, self._obstacle_contact(d))
 
         new_data, hit = jax.lax.fori_loop(
-            0, self.n_substeps, substep, (data, jnp.zeros((), jnp.float32))
+            0, self.n_substeps, substep, (data, 0.0 * data.time)
         )
         # A non-finite physics state is never kept: the step is undone and the
         # episode flagged, so that the trainer can drop and reset it.
