@@ -68,9 +68,13 @@ def test_one_device_mesh_equals_the_single_device_epoch():
     for _ in range(2):
         plain, plain_metrics = plain_epoch(plain)
         sharded, sharded_metrics = sharded_epoch(sharded)
-        # Same RNG streams and data; XLA may fuse the last layer's gradient differently.
-        np.testing.assert_array_equal(plain.replay.episodes.action, sharded.replay.episodes.action)
-        assert _max_difference(plain, sharded) < 1e-5
+        # Same RNG streams and data; XLA may fuse (and so round) the two programs
+        # differently: at the suite's -O0 (conftest) the second epoch's actions
+        # differ by ~6e-8 and the state by ~2e-5. A wrong stream or batch is O(1).
+        np.testing.assert_allclose(
+            plain.replay.episodes.action, sharded.replay.episodes.action, rtol=0, atol=1e-6
+        )
+        assert _max_difference(plain, sharded) < 1e-4
         for name, value in plain_metrics.items():
             np.testing.assert_allclose(sharded_metrics[name], value, rtol=1e-5, atol=1e-6)
     assert int(sharded.replay.size) == int(plain.replay.size) == 40
@@ -186,7 +190,8 @@ def _two_device_cli_run() -> dict:
 
 @pytest.fixture(scope="module")
 def two_devices():
-    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2")
+    flags = f"{os.environ.get('XLA_FLAGS', '')} --xla_force_host_platform_device_count=2"
+    env = dict(os.environ, XLA_FLAGS=flags.strip())  # and the suite's flags (conftest)
     env.update(JAX_PLATFORMS="cpu", MUJOCO_GL="disable")
     start = time.perf_counter()
     # The timeout only catches a hang: alone this takes ~65 s, beside the other worker 2x that.
