@@ -28,9 +28,10 @@ from ddpg_jax.config import DDPGConfig
 
 # MJX on a 2-core CPU, measured here for the Fetch scene with XLA's CPU
 # fusion emitters off (mjx_fetch/xla_cpu.py; with them on it was ~5):
-# ~400 env steps per second, 25-60 s to compile each of the two jitted functions.
+# ~400 env steps per second; the epoch and the evaluation of S2 compile in
+# 132 s together (2026-12-16, one tiny run of train.py, the two in parallel).
 CPU_ENV_STEPS_PER_S = 400.0
-CPU_COMPILE_SECONDS = 45.0
+CPU_COMPILE_SECONDS = 65.0
 # Share of the free memory a run may plan to use (XLA needs room of its own).
 MEMORY_HEADROOM = 0.9
 
