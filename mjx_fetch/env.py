@@ -10,6 +10,7 @@ scenario S2 is a mocap body moved kinematically inside the step.
 
 from __future__ import annotations
 
+import functools
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -150,6 +151,11 @@ class FetchPickAndPlace:
         self.height_offset = float(settled.site_xpos[self._object_site][2])
         self.mjx_model = mjx.put_model(m)
         self._data0 = mjx.put_data(m, settled)
+        # MJX's physics, jitted once per env so that JAX traces it once: every
+        # program that resets or steps this env (a run's epoch and its
+        # evaluation) reuses the trace, most of the time it takes to trace them.
+        self._physics = jax.jit(self._substeps)
+        self._positions = jax.jit(functools.partial(_positions, self.mjx_model))
 
         self.episode_length = config.episode_length
         self.action_size = config.action_size
@@ -181,7 +187,7 @@ class FetchPickAndPlace:
             .at[self._mocap_obstacle]
             .set(obstacle["pos"])
         )
-        data = _positions(self.mjx_model, d0.replace(qpos=qpos, mocap_pos=mocap_pos))
+        data = self._positions(d0.replace(qpos=qpos, mocap_pos=mocap_pos))
         zero = jnp.zeros((), jnp.float32)
         obs, reward_info = self._observe(data, obstacle, goal, contact=zero)
         metrics = self._metrics(obs, reward_info, collided=zero, unstable=zero, nonfinite=zero)
@@ -197,15 +203,7 @@ class FetchPickAndPlace:
         obstacle = self._move_obstacle(state.info["obstacle"])
         data = self._apply_action(state.data, action, obstacle["pos"])
 
-        def substep(_, carry):
-            d, hit = carry
-            d = mjx.step(self.mjx_model, d)
-            return d, jnp.maximum(hit, self._obstacle_contact(d))
-
-        # The contact flag starts from a per-env value (0 * time), not a constant:
-        # under vmap a constant carry that the body makes batched sends the
-        # loop body through batching twice (tracing the S2 step 15.5 s -> 11.6 s).
-        new_data, hit = jax.lax.fori_loop(0, self.n_substeps, substep, (data, 0.0 * data.time))
+        new_data, hit = self._physics(data)
         # A non-finite physics state is never kept: the step is undone and the
         # episode flagged, so that the trainer can drop and reset it.
         blew_up = ~(jnp.isfinite(new_data.qpos).all() & jnp.isfinite(new_data.qvel).all())
@@ -224,6 +222,19 @@ class FetchPickAndPlace:
         return State(data=new_data, obs=obs, reward=reward, done=done, metrics=metrics, info=info)
 
     # ------------------------------------------------------------ internals
+
+    def _substeps(self, data: mjx.Data) -> tuple[mjx.Data, jax.Array]:
+        """n_substeps physics steps -> (data, 1.0 if the obstacle touched the robot)."""
+
+        def substep(_, carry):
+            d, hit = carry
+            d = mjx.step(self.mjx_model, d)
+            return d, jnp.maximum(hit, self._obstacle_contact(d))
+
+        # The contact flag starts from a per-env value (0 * time), not a constant:
+        # under vmap a constant carry that the body makes batched sends the
+        # loop body through batching twice (tracing the S2 step 15.5 s -> 11.6 s).
+        return jax.lax.fori_loop(0, self.n_substeps, substep, (data, 0.0 * data.time))
 
     def _sample_block_xy(self, key):
         """Uniform in +-obj_range around the gripper, resampled while too close to it."""
