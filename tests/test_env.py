@@ -388,6 +388,28 @@ def test_reset_computes_positions_only_and_the_next_step_does_not_miss_the_rest(
     np.testing.assert_allclose(a.data.qvel, b.data.qvel, atol=1e-4)
 
 
+def test_programs_that_reset_and_step_an_env_share_one_trace_of_its_physics(s2, monkeypatch):
+    """env._physics and env._positions are jitted per env: a second program of
+    another batch size (as the evaluation is to the epoch) traces no MJX again."""
+    import mjx_fetch.env as env_module
+
+    def shapes(n):
+        keys = jax.ShapeDtypeStruct((n, 2), jnp.uint32)
+        state = jax.eval_shape(jax.vmap(s2.env.reset), keys)
+        actions = jax.ShapeDtypeStruct((n, s2.env.action_size), jnp.float32)
+        return jax.eval_shape(jax.vmap(s2.env.step), state, actions)
+
+    shapes(BATCH)  # traced already by the s2 fixture's programs, or now
+    traced = []
+    for name in ("step", "kinematics"):
+        real = getattr(env_module.mjx, name)
+        monkeypatch.setattr(
+            env_module.mjx, name, lambda *a, _n=name, _f=real: traced.append(_n) or _f(*a)
+        )
+    assert shapes(BATCH + 1).obs["observation"].shape == (BATCH + 1, 34)
+    assert traced == []
+
+
 def test_importing_the_packages_prints_nothing_on_stdout():
     """mujoco.mjx prints "Failed to import warp" on stdout without its Warp backend;
     mjx_fetch imports it quietly, so the scripts' JSON on stdout stays parseable."""
