@@ -48,9 +48,10 @@ def _backends_exist() -> bool:
     return bool(getattr(xla_bridge, "_backends", None))
 
 
-def configure(environ=os.environ) -> list[str]:
-    """Append the FLAGS that ``environ["XLA_FLAGS"]`` lacks, where safe; the flags added."""
-    flags = environ.get("XLA_FLAGS", "")
+def configure(environ=os.environ, flags: dict[str, str] = FLAGS) -> list[str]:
+    """Append the ``flags`` (name -> value; by default FLAGS) that
+    ``environ["XLA_FLAGS"]`` lacks, where safe; the flags added."""
+    given = environ.get("XLA_FLAGS", "")
     if environ.get("MJX_FETCH_KEEP_XLA_FLAGS"):
         return []
     try:
@@ -59,7 +60,7 @@ def configure(environ=os.environ) -> list[str]:
         return []
     if not version.startswith(TESTED_JAXLIB) or _backends_exist():
         return []
-    added = [f"--{name}={value}" for name, value in FLAGS.items() if name not in flags]
+    added = [f"--{name}={value}" for name, value in flags.items() if name not in given]
     if added:
-        environ["XLA_FLAGS"] = " ".join([flags, *added]).strip()
+        environ["XLA_FLAGS"] = " ".join([given, *added]).strip()
     return added

@@ -7,19 +7,19 @@ from __future__ import annotations
 import functools
 import os
 
+import jax
+import pytest
+
+import mjx_fetch  # noqa: F401  (first: its import sets XLA's CPU flags, mjx_fetch/xla_cpu.py)
+from mjx_fetch import xla_cpu
+
 # The suite compiles far more than it runs: with LLVM at -O0 XLA compiles MJX's
 # programs about a third faster (the vmapped S2 step 39 s -> 26 s on 2 cores)
-# and the suite takes ~25% less time. Set before JAX starts its backend; a
-# level the user gave in XLA_FLAGS is kept. Programs that differ only in how
-# they are partitioned may then round differently (test_ddpg_parallel.py).
-FAST_COMPILE = "--xla_backend_optimization_level=0"
-if "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
-    os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {FAST_COMPILE}".strip()
-
-import jax  # noqa: E402
-import pytest  # noqa: E402
-
-import mjx_fetch  # noqa: E402, F401  (its import adds XLA's CPU flags, mjx_fetch/xla_cpu.py)
+# and the suite takes ~25% less time. Added by the same rules as the CPU flags
+# (a level given in XLA_FLAGS wins; no backend exists yet). Programs that
+# differ only in how they are partitioned may then round differently
+# (test_ddpg_parallel.py).
+xla_cpu.configure(flags={"xla_backend_optimization_level": "0"})
 
 os.environ.setdefault("MUJOCO_GL", "disable")
 # Reuses compiled executables across sessions on the same machine.

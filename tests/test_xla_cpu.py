@@ -27,6 +27,7 @@ def test_the_test_process_runs_with_the_flags():
     flags = os.environ.get("XLA_FLAGS", "").split()
     assert "--xla_cpu_use_fusion_emitters=false" in flags
     assert "--xla_cpu_enable_concurrency_optimized_scheduler=false" in flags
+    assert "--xla_backend_optimization_level=0" in flags  # the suite's own (conftest)
 
 
 def test_flags_are_appended_to_the_users_flags(fresh):
