@@ -1336,7 +1336,11 @@ def latest_checkpoint_epoch(run_dir: str | Path) -> int:
     try:
         return latest_epoch_read_only(checkpoints)
     except FileNotFoundError:
-        raise RunError(f"{run_dir} holds no checkpoint (nothing in {checkpoints})") from None
+        raise _no_checkpoint(run_dir) from None
+
+
+def _no_checkpoint(run_dir: str | Path) -> RunError:
+    return RunError(f"{run_dir} holds no checkpoint (nothing in {Path(run_dir) / 'checkpoints'})")
 
 
 def load_policy(run_dir: str | Path, epoch: int | None = None) -> PolicyCheckpoint:
@@ -1364,7 +1368,7 @@ def load_policy(run_dir: str | Path, epoch: int | None = None) -> PolicyCheckpoi
     try:
         state, meta, epoch = restore_state_read_only(checkpoints, shapes, epoch)
     except FileNotFoundError:
-        raise RunError(f"{run_dir} holds no checkpoint (nothing in {checkpoints})") from None
+        raise _no_checkpoint(run_dir) from None
     except Exception as e:  # orbax reports corrupt files and mismatched trees in many ways
         text = str(e).strip()
         first = text.splitlines()[0] if text else type(e).__name__
