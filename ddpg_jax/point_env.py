@@ -1,4 +1,10 @@
-"""PointReach: a tiny pure-JAX goal env that follows the Fetch env's protocol.
+"""Tiny pure-JAX goal envs that follow the Fetch env's protocol.
+
+PointReach (below) moves a point to a goal. PointCarry, further down, asks
+the point to fetch a block and carry it to the goal, so that, as in Fetch,
+the goal says where the block must go and nothing about the approach.
+
+PointReach.
 
 A point in [-1, 1]^dim moves by step_size·clip(a, -1, 1) per step (then is
 clipped to the box); start and goal are uniform in the box. Sparse reward
@@ -116,3 +122,77 @@ class PointReach:
             metrics=self._metrics(position, goal, broken),
             info={"reward_info": reward_info, "step": step},
         )
+
+
+class PointCarry:
+    """A point that carries a block to a goal: Fetch's pick-and-place in two dimensions.
+
+    The agent (point p) moves by step_size·clip(a, -1, 1) per step, clipped to
+    [-1, 1]^2. A block b that is within ``grab_radius`` of p at the start of a
+    step moves with p during it; otherwise it stays put. Agent, block and goal
+    start uniform in [-box, box]^2. The goal is for the block (achieved_goal = b);
+    the observation is (p, b, b - p), as Fetch's gripper, block and relative
+    positions. ``reward``: "sparse" is eq. 1 without the obstacle,
+    -[‖b − g‖ > distance_threshold]; "dense" is eq. 2's block term, -‖b − g‖.
+    Neither says anything about the approach to the block, which is what makes
+    Fetch's dense reward hard (benchmarks/dense_toy.py).
+    """
+
+    observation_size = 6
+    goal_size = 2
+    action_size = 2
+
+    def __init__(
+        self,
+        reward: str = "sparse",
+        episode_length: int = 32,
+        step_size: float = 0.1,
+        grab_radius: float = 0.1,
+        distance_threshold: float = 0.05,
+        box: float = 0.5,
+    ):
+        if reward not in ("sparse", "dense"):
+            raise ValueError(f"reward: {reward!r} is not 'sparse' or 'dense'")
+        self.reward = reward
+        self.episode_length = episode_length
+        self.step_size = step_size
+        self.grab_radius = grab_radius
+        self.distance_threshold = distance_threshold
+        self.box = box
+
+    def compute_reward(self, achieved_goal, desired_goal, reward_info) -> jax.Array:
+        """(..., 2), (..., 2), {} -> (...,) float32."""
+        distance = jnp.linalg.norm(achieved_goal - desired_goal, axis=-1)
+        if self.reward == "dense":
+            return -distance
+        return -(distance > self.distance_threshold).astype(jnp.float32)
+
+    def _state(self, data: dict, reward, step) -> State:
+        agent, block, goal = data["agent"], data["block"], data["goal"]
+        distance = jnp.linalg.norm(block - goal)
+        return State(
+            data=data,
+            obs={
+                "observation": jnp.concatenate([agent, block, block - agent]),
+                "achieved_goal": block,
+                "desired_goal": goal,
+            },
+            reward=reward,
+            done=(step >= self.episode_length).astype(jnp.float32),
+            metrics={"is_success": (distance <= self.distance_threshold).astype(jnp.float32)},
+            info={"reward_info": {}, "step": step},
+        )
+
+    def reset(self, key: jax.Array) -> State:
+        agent, block, goal = jax.random.uniform(key, (3, 2), minval=-self.box, maxval=self.box)
+        data = {"agent": agent, "block": block, "goal": goal}
+        return self._state(data, jnp.zeros((), jnp.float32), jnp.zeros((), jnp.int32))
+
+    def step(self, state: State, action: jax.Array) -> State:
+        agent, block = state.data["agent"], state.data["block"]
+        moved = jnp.clip(agent + self.step_size * jnp.clip(action, -1.0, 1.0), -1.0, 1.0)
+        held = jnp.linalg.norm(block - agent) < self.grab_radius
+        block = jnp.where(held, block + moved - agent, block)
+        data = {**state.data, "agent": moved, "block": block}
+        reward = self.compute_reward(block, data["goal"], {})
+        return self._state(data, reward, state.info["step"] + 1)

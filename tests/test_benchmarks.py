@@ -384,3 +384,23 @@ def test_critic_fit_rejects_bad_input_in_one_line(tmp_path, capsys, flags, messa
 
     flags = [str(tmp_path / f) if f == "missing" else f for f in flags]
     assert_one_line_usage_error(critic_fit.main, flags, capsys, message)
+
+
+def test_dense_toy_trains_both_rewards_and_tabulates_them(tmp_path, capsys):
+    from benchmarks import dense_toy
+
+    out = tmp_path / "toy.json"
+    flags = ["--seeds", "0", "--epochs", "2", "--eval-every", "1", "--num-envs", "4"]
+    assert dense_toy.main([*flags, "--n-batches", "2", "--out", str(out)]) == 0
+    runs = json.loads(out.read_text())["runs"]
+    assert [(r["reward"], r["epochs"]) for r in runs] == [("sparse", [1, 2]), ("dense", [1, 2])]
+    assert all(0.0 <= s <= 1.0 for r in runs for s in r["success"])
+    assert "| dense | mean |" in capsys.readouterr().out
+    table = dense_toy.table(
+        [
+            {"reward": "dense", "seed": s, "epochs": [10], "success": [v]}
+            for s, v in [(0, 0.2), (1, 0.4)]
+        ]
+    )
+    assert table.splitlines()[-1] == "| dense | mean | 30.0 |"
+    assert_one_line_usage_error(dense_toy.main, ["--gamma", "1.5"], capsys, "gamma")

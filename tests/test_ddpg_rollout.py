@@ -1,4 +1,4 @@
-"""PointReach follows the env protocol; rollouts store episodes with the right layout."""
+"""PointReach and PointCarry follow the env protocol; rollouts store episodes with the right layout."""
 
 import jax
 import jax.numpy as jnp
@@ -9,7 +9,7 @@ from ddpg_jax import normalizer as norm_lib
 from ddpg_jax.config import DDPGConfig
 from ddpg_jax.exploration import make_explore
 from ddpg_jax.networks import make_networks
-from ddpg_jax.point_env import PointReach
+from ddpg_jax.point_env import PointCarry, PointReach
 from ddpg_jax.rollout import make_rollout
 
 T, N = 8, 64
@@ -40,6 +40,47 @@ def test_point_reach_protocol():
     # compute_reward broadcasts over leading dims.
     ag = jnp.zeros((4, 5, 3))
     assert env.compute_reward(ag, ag + 1, {"action_sq": jnp.zeros((4, 5))}).shape == (4, 5)
+
+
+def carry_state(env, agent, block, goal):
+    state = env.reset(jax.random.PRNGKey(0))
+    data = {"agent": jnp.asarray(agent), "block": jnp.asarray(block), "goal": jnp.asarray(goal)}
+    return state.replace(data=data)
+
+
+def test_point_carry_moves_the_block_only_while_the_agent_holds_it():
+    env = PointCarry("dense", episode_length=3)
+    right = jnp.asarray([1.0, 0.0])
+    # Block 0.3 away: the agent moves 0.1, the block stays.
+    state = env.step(carry_state(env, [0.0, 0.0], [0.3, 0.0], [0.3, 0.4]), right)
+    np.testing.assert_allclose(state.data["agent"], [0.1, 0.0], atol=1e-7)
+    np.testing.assert_allclose(state.data["block"], [0.3, 0.0], atol=1e-7)
+    # Within grab_radius (0.05 < 0.1): the block moves with the agent.
+    state = env.step(carry_state(env, [0.0, 0.0], [0.05, 0.0], [0.3, 0.4]), 2 * right)
+    np.testing.assert_allclose(state.data["block"], [0.15, 0.0], atol=1e-7)
+    obs = np.asarray(state.obs["observation"])
+    np.testing.assert_allclose(obs, [0.1, 0.0, 0.15, 0.0, 0.05, 0.0], atol=1e-7)
+    np.testing.assert_allclose(state.obs["achieved_goal"], [0.15, 0.0], atol=1e-7)
+    # Dense: minus the block's distance to the goal (0.15, 0.4 away).
+    np.testing.assert_allclose(state.reward, -np.hypot(0.15, 0.4), rtol=1e-6)
+    assert float(state.metrics["is_success"]) == 0.0 and float(state.done) == 0.0
+
+
+def test_point_carry_rewards_and_episode_end():
+    sparse, dense = PointCarry("sparse"), PointCarry("dense")
+    ag = jnp.asarray([[0.0, 0.0], [0.0, 0.04], [0.0, 0.3]])
+    g = jnp.zeros((3, 2))
+    np.testing.assert_array_equal(sparse.compute_reward(ag, g, {}), [0.0, 0.0, -1.0])
+    np.testing.assert_allclose(dense.compute_reward(ag, g, {}), [0.0, -0.04, -0.3], rtol=1e-6)
+    with pytest.raises(ValueError, match="reward"):
+        PointCarry("shaped")
+    env = PointCarry("sparse", episode_length=2)
+    state = jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(1), 5))
+    assert state.obs["observation"].shape == (5, env.observation_size)
+    assert float(jnp.max(jnp.abs(state.data["block"]))) <= env.box
+    for _ in range(2):
+        state = jax.vmap(env.step)(state, jnp.zeros((5, 2)))
+    np.testing.assert_array_equal(state.done, np.ones(5))
 
 
 @pytest.fixture(scope="module")

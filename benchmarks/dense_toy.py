@@ -1,0 +1,137 @@
+"""Sparse against dense reward on a 2-D carry task, in a minute per run on a CPU.
+
+On Fetch the dense reward (eq. 2) trained nothing in 3-4 GPU minutes, where
+the sparse one reached 99% (README, Results). ddpg_jax.point_env.PointCarry
+keeps what the two tasks share: the goal is for a block, the agent must
+first get to it, and the dense reward -‖block − goal‖ says nothing about
+that approach. This script trains the project's DDPG + HER on it with either
+reward, over seeds, and prints test success every ``--eval-every`` epochs,
+so that a knob (``--gamma``, ``--n-batches``, ...) can be tried on the
+dense reward here before it costs GPU time on Fetch.
+
+    python benchmarks/dense_toy.py                                   # ~6 min on 2 cores
+    python benchmarks/dense_toy.py --reward dense --n-batches 80     # twice the updates
+    python benchmarks/dense_toy.py --reward dense --gamma 0.9 --out dense_g09.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import sys
+import time
+
+import jax
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from ddpg_jax.config import DDPGConfig  # noqa: E402
+from ddpg_jax.point_env import PointCarry  # noqa: E402
+from ddpg_jax.training import init_train_state, make_evaluate, make_train_epoch  # noqa: E402
+
+# The learning test's settings (tests/test_ddpg_learning.py), with 64 envs and
+# 40 updates a cycle: the smallest budget at which sparse reliably learns.
+BASE = DDPGConfig(
+    hidden_sizes=(64, 64),
+    actor_lr=1e-3,
+    critic_lr=1e-3,
+    polyak=0.9,
+    batch_size=256,
+    n_batches=40,
+    n_cycles=5,
+    num_envs=64,
+    buffer_size=100_000,
+    n_test_rollouts=1000,
+    replay_strategy="future",
+)
+# One-step reward ranges, for the critic's target clip (as run.reward_bounds for Fetch).
+BOUNDS = {
+    "sparse": {"reward_min": -1.0, "reward_max": 0.0},
+    "dense": {"reward_min": None, "reward_max": 0.0},
+}
+
+
+def train(reward: str, seed: int, epochs: int, eval_every: int, overrides: dict) -> dict:
+    """One run: {reward, seed, epochs: [...], success: [...], seconds}."""
+    env = PointCarry(reward)
+    config = dataclasses.replace(BASE, **BOUNDS[reward], **overrides)
+    state = init_train_state(jax.random.PRNGKey(seed), env, config)
+    train_epoch, evaluate = make_train_epoch(env, config), make_evaluate(env, config)
+    start = time.perf_counter()
+    at, success = [], []
+    for epoch in range(1, epochs + 1):
+        state, _ = train_epoch(state)
+        if epoch % eval_every == 0 or epoch == epochs:
+            metrics = evaluate(
+                state.actor_params, state.normalizer, jax.random.PRNGKey(10_000 + epoch)
+            )
+            at.append(epoch)
+            success.append(float(metrics["is_success"]))
+            print(
+                f"  {reward} seed {seed} epoch {epoch}: test success {success[-1]:.3f}", flush=True
+            )
+    seconds = time.perf_counter() - start
+    return {"reward": reward, "seed": seed, "epochs": at, "success": success, "seconds": seconds}
+
+
+def table(runs: list[dict]) -> str:
+    """Markdown: one row per run, then each reward's mean, test success % at each evaluated epoch."""
+    epochs = runs[0]["epochs"]
+    lines = [
+        "| reward | seed | " + " | ".join(f"epoch {e}" for e in epochs) + " |",
+        "|---|---|" + "---|" * len(epochs),
+    ]
+    for run in runs:
+        cells = " | ".join(f"{100 * s:.1f}" for s in run["success"])
+        lines.append(f"| {run['reward']} | {run['seed']} | {cells} |")
+    for reward in dict.fromkeys(run["reward"] for run in runs):
+        mean = np.mean([run["success"] for run in runs if run["reward"] == reward], axis=0)
+        lines.append(f"| {reward} | mean | " + " | ".join(f"{100 * m:.1f}" for m in mean) + " |")
+    return "\n".join(lines)
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("--reward", choices=("sparse", "dense"), action="append", help="default: both")
+    p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    p.add_argument("--epochs", type=int, default=60)
+    p.add_argument("--eval-every", type=int, default=10)
+    p.add_argument("--num-envs", type=int, default=BASE.num_envs)
+    p.add_argument("--n-batches", type=int, default=BASE.n_batches, help="updates per cycle")
+    p.add_argument("--gamma", type=float, default=None, help="default: 1 - 1/T (T = 32)")
+    p.add_argument("--out", help="write the runs as JSON here")
+    return p
+
+
+def main(argv=None) -> int:
+    p = parser()
+    args = p.parse_args(argv)
+    if args.epochs < 1 or args.eval_every < 1:
+        p.error("--epochs and --eval-every must be at least 1")
+    overrides = {"num_envs": args.num_envs, "n_batches": args.n_batches, "gamma": args.gamma}
+    try:
+        dataclasses.replace(BASE, **overrides)  # DDPGConfig names a bad value
+    except ValueError as e:
+        p.error(str(e))
+    runs = [
+        train(reward, seed, args.epochs, args.eval_every, overrides)
+        for reward in args.reward or ["sparse", "dense"]
+        for seed in args.seeds
+    ]
+    result = {"settings": {**overrides, "epochs": args.epochs}, "runs": runs}
+    if args.out:
+        with open(args.out, "w") as f:
+            json.dump(result, f, indent=1)
+    print(
+        f"\nPointCarry, {args.num_envs} envs, {args.n_batches} updates a cycle, gamma {args.gamma}"
+    )
+    print(table(runs))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
