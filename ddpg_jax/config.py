@@ -221,9 +221,11 @@ def _finite(value) -> bool:
 
 # The paper's budget and update-to-data ratio (baselines HER, one worker with two
 # rollouts per cycle): 500 epochs × 50 cycles × 2 episodes, and 40 updates of
-# 256 per cycle of 2 episodes, i.e. 20 updates per episode collected.
+# 256 per cycle of 2 episodes, i.e. 20 updates per episode collected. Baselines
+# takes one polyak step per cycle, after its 40 updates.
 PAPER_EPISODES = 500 * 50 * 2
 PAPER_UPDATES_PER_EPISODE = 20
+PAPER_UPDATES_PER_POLYAK = 40
 
 
 def paper_config(**overrides) -> DDPGConfig:
@@ -232,7 +234,10 @@ def paper_config(**overrides) -> DDPGConfig:
     With more envs (or rollouts per cycle) and no ``n_batches`` given, the
     updates per cycle grow with the episodes a cycle collects, so that the
     paper's 20 updates of 256 per episode (40 per cycle of 2) hold at any
-    number of envs: ``n_batches = 20 · num_envs · rollouts_per_cycle``.
+    number of envs: ``n_batches = 20 · num_envs · rollouts_per_cycle``. The
+    targets take a polyak step every 40 updates, as the paper's one step per
+    cycle of 40, so that at any number of envs the run takes the paper's
+    25,000 polyak steps (one step per cycle of 5000 updates would take 200).
     :func:`paper_epochs` gives the epochs of the paper's 5·10^6 env steps.
     """
     values = dict(
@@ -259,6 +264,7 @@ def paper_config(**overrides) -> DDPGConfig:
     values.setdefault(
         "n_batches", PAPER_UPDATES_PER_EPISODE * values["num_envs"] * values["rollouts_per_cycle"]
     )
+    values.setdefault("target_update_every", PAPER_UPDATES_PER_POLYAK)
     return DDPGConfig(**values)
 
 

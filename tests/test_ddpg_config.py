@@ -66,7 +66,8 @@ def test_paper_preset_matches_the_paper():
     assert (config.random_eps, config.noise_eps) == (0.3, 0.2)
     assert (config.replay_strategy, config.replay_k) == ("future", 4)
     assert config.future_p == pytest.approx(0.8)
-    assert config.target_update_every is None
+    # One polyak step per 40 updates: at 2 envs, one per cycle after its updates.
+    assert config.target_update_every == 40 == config.n_batches
 
 
 def test_paper_preset_keeps_its_update_to_data_ratio_and_budget_at_any_num_envs():
@@ -79,6 +80,8 @@ def test_paper_preset_keeps_its_update_to_data_ratio_and_budget_at_any_num_envs(
         epochs = paper_epochs(config)
         assert epochs * n_cycles * episodes == 50_000  # these sizes divide the budget
         assert epochs * n_cycles * config.n_batches == 1_000_000
+        # ... and its 25,000 polyak steps: one per 40 updates, not one per cycle.
+        assert 1_000_000 // config.target_update_every == 25_000
     assert paper_epochs(paper_config(num_envs=256, n_cycles=10)) == 20  # 19.53, rounded up
     # An explicit n_batches is kept.
     assert paper_config(num_envs=8, n_batches=40).n_batches == 40

@@ -194,3 +194,24 @@ def test_nonfinite_losses_are_exposed(unstable_setup):
     _, metrics = train_epoch(state)
     assert np.isnan(metrics["loss/critic"])
     assert metrics["health/nonfinite_updates"] == SMALL.n_cycles * SMALL.n_batches
+
+
+def test_a_polyak_step_every_n_batches_updates_is_one_step_per_cycle():
+    """The paper preset's polyak step every 40 updates is, at its 40 updates per
+    cycle, baselines' one step per cycle (target_update_every None)."""
+    env = PointReach(episode_length=8)
+    per_cycle = dataclasses.replace(SMALL, target_update_every=None)
+    every = dataclasses.replace(SMALL, target_update_every=SMALL.n_batches)
+    often = dataclasses.replace(SMALL, target_update_every=1)
+    states = {}
+    for name, config in [("per_cycle", per_cycle), ("every", every), ("often", often)]:
+        state = init_train_state(jax.random.PRNGKey(5), env, config)
+        states[name], _ = make_train_epoch(env, config)(state)
+    targets = {name: jax.tree.leaves(s.target_critic_params) for name, s in states.items()}
+    # Equal up to float rounding (the two programs fuse the step differently) ...
+    for a, b in zip(targets["per_cycle"], targets["every"], strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-8)
+    # ... where a step after every update moves the targets by far more.
+    pairs = zip(targets["per_cycle"], targets["often"], strict=True)
+    gap = max(np.max(np.abs(a - b)) for a, b in pairs)
+    assert gap > 1e-4, gap

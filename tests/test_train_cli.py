@@ -753,5 +753,7 @@ def test_paper_preset_runs_the_papers_budget_at_the_requested_num_envs(tmp_path)
     assert (two.ddpg.num_envs, two.ddpg.n_batches, two.epochs) == (2, 40, 500)
     many = spec(preset="paper", num_envs=250, n_cycles=10)
     assert (many.ddpg.n_batches, many.epochs) == (5000, 20)  # 1e6 updates, 5e6 env steps
+    assert many.ddpg.target_update_every == 40  # the paper's 25,000 polyak steps
+    assert spec(preset="paper", target_update_every=None).ddpg.target_update_every is None
     assert spec(preset="paper", num_envs=250, n_cycles=10, epochs=3).epochs == 3
     assert spec(num_envs=250).epochs == 100  # the default preset is not scaled
