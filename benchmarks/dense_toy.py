@@ -7,7 +7,8 @@ first get to it, and the dense reward -‖block − goal‖ says nothing about
 that approach. This script trains the project's DDPG + HER on it with either
 reward, over seeds, and prints test success every ``--eval-every`` epochs,
 so that a knob (``--gamma``, ``--n-batches``, ...) can be tried on the
-dense reward here before it costs GPU time on Fetch.
+dense reward here before it costs GPU time on Fetch (``--polyak`` and
+``--target-update-every`` set how fast the target networks follow).
 
     python benchmarks/dense_toy.py                                   # ~6 min on 2 cores
     python benchmarks/dense_toy.py --reward dense --n-batches 80     # twice the updates
@@ -103,6 +104,15 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--num-envs", type=int, default=BASE.num_envs)
     p.add_argument("--n-batches", type=int, default=BASE.n_batches, help="updates per cycle")
     p.add_argument("--gamma", type=float, default=None, help="default: 1 - 1/T (T = 32)")
+    p.add_argument(
+        "--polyak", type=float, default=BASE.polyak, help="target <- polyak·target + ..."
+    )
+    p.add_argument(
+        "--target-update-every",
+        type=int,
+        default=None,
+        help="updates between polyak steps; default: one a cycle",
+    )
     p.add_argument("--out", help="write the runs as JSON here")
     return p
 
@@ -112,7 +122,13 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     if args.epochs < 1 or args.eval_every < 1:
         p.error("--epochs and --eval-every must be at least 1")
-    overrides = {"num_envs": args.num_envs, "n_batches": args.n_batches, "gamma": args.gamma}
+    overrides = {
+        "num_envs": args.num_envs,
+        "n_batches": args.n_batches,
+        "gamma": args.gamma,
+        "polyak": args.polyak,
+        "target_update_every": args.target_update_every,
+    }
     try:
         dataclasses.replace(BASE, **overrides)  # DDPGConfig names a bad value
     except ValueError as e:
@@ -126,8 +142,10 @@ def main(argv=None) -> int:
     if args.out:
         with open(args.out, "w") as f:
             json.dump(result, f, indent=1)
+    every = args.target_update_every or args.n_batches
     print(
-        f"\nPointCarry, {args.num_envs} envs, {args.n_batches} updates a cycle, gamma {args.gamma}"
+        f"\nPointCarry, {args.num_envs} envs, {args.n_batches} updates a cycle, gamma {args.gamma}, "
+        f"polyak {args.polyak} every {every} updates"
     )
     print(table(runs))
     return 0
