@@ -28,25 +28,12 @@ import jax
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-from ddpg_jax.config import DDPGConfig  # noqa: E402
-from ddpg_jax.point_env import PointCarry  # noqa: E402
+from ddpg_jax.point_env import PointCarry, toy_config  # noqa: E402
 from ddpg_jax.training import init_train_state, make_evaluate, make_train_epoch  # noqa: E402
 
-# The learning test's settings (tests/test_ddpg_learning.py), with 64 envs and
-# 40 updates a cycle: the smallest budget at which sparse reliably learns.
-BASE = DDPGConfig(
-    hidden_sizes=(64, 64),
-    actor_lr=1e-3,
-    critic_lr=1e-3,
-    polyak=0.9,
-    batch_size=256,
-    n_batches=40,
-    n_cycles=5,
-    num_envs=64,
-    buffer_size=100_000,
-    n_test_rollouts=1000,
-    replay_strategy="future",
-)
+# The learning test's settings with 64 envs and 40 updates a cycle: the smallest
+# budget at which sparse reliably learns PointCarry.
+BASE = toy_config(num_envs=64, n_batches=40, replay_strategy="future")
 # One-step reward ranges, for the critic's target clip (as run.reward_bounds for Fetch).
 BOUNDS = {
     "sparse": {"reward_min": -1.0, "reward_max": 0.0},

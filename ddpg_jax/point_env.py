@@ -25,9 +25,33 @@ physics step.
 
 from __future__ import annotations
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 from flax import struct
+
+from ddpg_jax.config import DDPGConfig
+
+# DDPG settings that learn PointReach in seconds on a CPU (tests/test_ddpg_learning.py);
+# benchmarks/dense_toy.py runs PointCarry on them with more envs and updates.
+TOY_CONFIG = DDPGConfig(
+    hidden_sizes=(64, 64),
+    actor_lr=1e-3,
+    critic_lr=1e-3,
+    polyak=0.9,
+    batch_size=256,
+    n_batches=20,
+    n_cycles=5,
+    num_envs=16,
+    buffer_size=100_000,
+    n_test_rollouts=1000,
+)
+
+
+def toy_config(**overrides) -> DDPGConfig:
+    """TOY_CONFIG with some fields replaced."""
+    return dataclasses.replace(TOY_CONFIG, **overrides)
 
 
 @struct.dataclass

@@ -12,24 +12,13 @@ import numpy as np
 import pytest
 
 from ddpg_jax.config import DDPGConfig
-from ddpg_jax.point_env import PointReach
+from ddpg_jax.point_env import TOY_CONFIG, PointReach
 from ddpg_jax.training import env_steps, init_train_state, make_evaluate, make_train_epoch
 
 pytestmark = pytest.mark.slow
 
 EPOCHS = 30
-LEARN = DDPGConfig(
-    hidden_sizes=(64, 64),
-    actor_lr=1e-3,
-    critic_lr=1e-3,
-    polyak=0.9,
-    batch_size=256,
-    n_batches=20,
-    n_cycles=5,
-    num_envs=16,
-    buffer_size=100_000,
-    n_test_rollouts=1000,
-)
+LEARN = TOY_CONFIG
 
 
 class CountingPointReach(PointReach):
