@@ -120,15 +120,17 @@ def main(argv=None) -> int:
         dataclasses.replace(BASE, **overrides)  # DDPGConfig names a bad value
     except ValueError as e:
         p.error(str(e))
-    runs = [
-        train(reward, seed, args.epochs, args.eval_every, overrides)
-        for reward in args.reward or ["sparse", "dense"]
-        for seed in args.seeds
-    ]
-    result = {"settings": {**overrides, "epochs": args.epochs}, "runs": runs}
-    if args.out:
-        with open(args.out, "w") as f:
-            json.dump(result, f, indent=1)
+    runs = []
+    for reward in args.reward or ["sparse", "dense"]:
+        for seed in args.seeds:
+            runs.append(train(reward, seed, args.epochs, args.eval_every, overrides))
+            if args.out:  # after each run, so that an interrupted sweep keeps what it finished
+                with open(args.out, "w") as f:
+                    json.dump(
+                        {"settings": {**overrides, "epochs": args.epochs}, "runs": runs},
+                        f,
+                        indent=1,
+                    )
     every = args.target_update_every or args.n_batches
     print(
         f"\nPointCarry, {args.num_envs} envs, {args.n_batches} updates a cycle, gamma {args.gamma}, "
