@@ -28,12 +28,12 @@ import jax
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-from ddpg_jax.point_env import PointCarry, toy_config  # noqa: E402
+from ddpg_jax.point_env import TOY_CONFIG, PointCarry  # noqa: E402
 from ddpg_jax.training import init_train_state, make_evaluate, make_train_epoch  # noqa: E402
 
 # The learning test's settings with 64 envs and 40 updates a cycle: the smallest
 # budget at which sparse reliably learns PointCarry.
-BASE = toy_config(num_envs=64, n_batches=40, replay_strategy="future")
+BASE = dataclasses.replace(TOY_CONFIG, num_envs=64, n_batches=40, replay_strategy="future")
 # One-step reward ranges, for the critic's target clip (as run.reward_bounds for Fetch).
 BOUNDS = {
     "sparse": {"reward_min": -1.0, "reward_max": 0.0},

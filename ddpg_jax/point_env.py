@@ -25,8 +25,6 @@ physics step.
 
 from __future__ import annotations
 
-import dataclasses
-
 import jax
 import jax.numpy as jnp
 from flax import struct
@@ -47,11 +45,6 @@ TOY_CONFIG = DDPGConfig(
     buffer_size=100_000,
     n_test_rollouts=1000,
 )
-
-
-def toy_config(**overrides) -> DDPGConfig:
-    """TOY_CONFIG with some fields replaced."""
-    return dataclasses.replace(TOY_CONFIG, **overrides)
 
 
 @struct.dataclass

@@ -10,7 +10,7 @@ import os
 import jax
 import pytest
 
-import mjx_fetch  # noqa: F401  (first: its import sets XLA's CPU flags, mjx_fetch/xla_cpu.py)
+import mjx_fetch  # noqa: F401  (its import sets XLA's CPU flags before any backend starts)
 from mjx_fetch import xla_cpu
 
 # The suite compiles far more than it runs: with LLVM at -O0 XLA compiles MJX's
