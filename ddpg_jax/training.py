@@ -237,9 +237,47 @@ def make_train_epoch(env, config: DDPGConfig, *, donate: bool = True, mesh=None)
     health/dropped_episodes, buffer/episodes, counters/env_steps,
     counters/updates.
     """
+    devices = parallel.DeviceAxis.of(mesh)
+    train_epoch = _epoch_fn(env, config, devices)
+    donate_argnums = (0,) if donate else ()
+    if mesh is None:
+        return jax.jit(train_epoch, donate_argnums=donate_argnums)
+    return _jit_sharded(train_epoch, env, config, mesh, donate_argnums)
+
+
+def init_seeds_train_state(keys: jax.Array, env, config: DDPGConfig) -> TrainState:
+    """Independent states of :func:`init_train_state`, one per key, stacked on a seed axis.
+
+    ``keys``: (S, 2) raw keys (or S typed keys). Every leaf of the result has
+    a leading axis of S; :func:`seed_state` takes one seed's state out.
+    """
+    return jax.jit(jax.vmap(functools.partial(init_train_state, env=env, config=config)))(keys)
+
+
+def seed_state(states: TrainState, seed: int) -> TrainState:
+    """Seed ``seed``'s TrainState from a stacked one (:func:`init_seeds_train_state`)."""
+    return jax.tree.map(lambda x: x[seed], states)
+
+
+def make_seeds_train_epoch(env, config: DDPGConfig, *, donate: bool = True) -> Callable:
+    """Jitted ``train_epoch(states) -> (states, metrics)`` for S independent seeds at once.
+
+    The epoch of :func:`make_train_epoch` vmapped over the leading seed axis of
+    a stacked state (:func:`init_seeds_train_state`): S learners, each with its
+    own networks, buffer and RNG stream, in one program. Seed s follows the
+    same trajectory as a single-seed run from the same key (float rounding
+    apart), while the device runs S·num_envs envs and S batches per update
+    step, which fills a GPU that one seed's kernels leave partly idle. Metrics
+    carry the seed axis: each is an (S,) array. One device only.
+    """
+    train_epoch = _epoch_fn(env, config, parallel.DeviceAxis.of(None))
+    return jax.jit(jax.vmap(train_epoch), donate_argnums=(0,) if donate else ())
+
+
+def _epoch_fn(env, config: DDPGConfig, devices: parallel.DeviceAxis) -> Callable:
+    """The un-jitted ``train_epoch(train_state) -> (train_state, metrics)`` of one device."""
     num_steps = env.episode_length
     config.capacity_episodes(num_steps)  # raises if one cycle does not fit the buffer
-    devices = parallel.DeviceAxis.of(mesh)
     parallel.check_config(config, devices.size)
     local_envs = config.num_envs // devices.size
     local_batch = config.batch_size // devices.size
@@ -319,10 +357,7 @@ def make_train_epoch(env, config: DDPGConfig, *, donate: bool = True, mesh=None)
         metrics["counters/updates"] = ts.updates.astype(jnp.float32)
         return ts.replace(epochs=ts.epochs + 1), metrics
 
-    donate_argnums = (0,) if donate else ()
-    if mesh is None:
-        return jax.jit(train_epoch, donate_argnums=donate_argnums)
-    return _jit_sharded(train_epoch, env, config, mesh, donate_argnums)
+    return train_epoch
 
 
 def _jit_sharded(train_epoch: Callable, env, config: DDPGConfig, mesh, donate_argnums):

@@ -66,6 +66,19 @@ def test_epoch_profile_splits_a_cycle_into_its_terms():
     assert single["update_ms"] != single["update_ms"]  # NaN: not measurable from one update
 
 
+def test_seeds_throughput_compares_s_seeds_with_s_runs_of_one():
+    from benchmarks.seeds_throughput import summarise
+
+    rows = summarise(
+        [{"seeds": 1, "cycle_s": 2.0}, {"seeds": 3, "cycle_s": 4.0}], env_steps_per_cycle=1000
+    )
+    assert rows[0]["speedup"] == 1.0 and rows[0]["env_steps_per_s"] == 500.0
+    assert rows[1]["speedup"] == pytest.approx(1.5)  # 3 runs of 2 s against one of 4 s
+    assert rows[1]["env_steps_per_s"] == pytest.approx(750.0)
+    alone = summarise([{"seeds": 2, "cycle_s": 1.0}], env_steps_per_cycle=10)
+    assert alone[0]["speedup"] != alone[0]["speedup"]  # NaN without an S = 1 row
+
+
 def test_epoch_profile_keeps_each_term_it_measured_when_cut_short(monkeypatch, tmp_path, capsys):
     """Each timing is printed and written to --out as it lands, so a run stopped
     before the last one (a time limit, a crash) keeps what it measured."""

@@ -25,10 +25,13 @@ from ddpg_jax import run as run_lib
 from ddpg_jax.config import DDPGConfig
 from ddpg_jax.point_env import PointReach
 from ddpg_jax.training import (
+    init_seeds_train_state,
     init_sharded_train_state,
     init_train_state,
+    make_seeds_train_epoch,
     make_train_epoch,
     make_update,
+    seed_state,
 )
 
 CONFIG = DDPGConfig(
@@ -78,6 +81,35 @@ def test_one_device_mesh_equals_the_single_device_epoch():
         for name, value in plain_metrics.items():
             np.testing.assert_allclose(sharded_metrics[name], value, rtol=1e-5, atol=1e-6)
     assert int(sharded.replay.size) == int(plain.replay.size) == 40
+
+
+def test_seeds_in_one_program_follow_their_single_seed_runs():
+    env = _env()
+    keys = jax.random.split(jax.random.PRNGKey(3), 2)
+    singles = [init_train_state(k, env, CONFIG) for k in keys]
+    single_epoch = make_train_epoch(env, CONFIG)
+    states, seeds_epoch = (
+        init_seeds_train_state(keys, env, CONFIG),
+        make_seeds_train_epoch(env, CONFIG),
+    )
+    assert states.replay.episodes.action.shape[0] == 2
+    for _ in range(2):
+        states, metrics = seeds_epoch(states)
+        for s in range(2):
+            singles[s], single_metrics = single_epoch(singles[s])
+            mine = seed_state(states, s)
+            # Rounding apart (see the mesh test above); a wrong stream or a mixed seed is O(1).
+            np.testing.assert_allclose(
+                mine.replay.episodes.action, singles[s].replay.episodes.action, rtol=0, atol=1e-6
+            )
+            assert _max_difference(mine, singles[s]) < 1e-4
+            for name, value in single_metrics.items():
+                np.testing.assert_allclose(metrics[name][s], value, rtol=1e-5, atol=1e-6)
+    # The seeds are independent learners: different data, different networks.
+    assert (
+        _max_difference(seed_state(states, 0).actor_params, seed_state(states, 1).actor_params)
+        > 1e-2
+    )
 
 
 def test_sizes_must_divide_by_the_device_count():
