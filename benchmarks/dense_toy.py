@@ -1,16 +1,17 @@
-"""Sparse against dense reward on a 2-D carry task, in a minute per run on a CPU.
+"""Sparse against dense reward on a 2-D carry task, in minutes on a CPU.
 
 On Fetch the dense reward (eq. 2) trained nothing in 3-4 GPU minutes, where
 the sparse one reached 99% (README, Results). ddpg_jax.point_env.PointCarry
 keeps what the two tasks share: the goal is for a block, the agent must
 first get to it, and the dense reward -‖block − goal‖ says nothing about
 that approach. This script trains the project's DDPG + HER on it with either
-reward, over seeds, and prints test success every ``--eval-every`` epochs,
+reward, its seeds side by side in one program
+(training.make_seeds_train_epoch), and prints test success every ``--eval-every`` epochs,
 so that a knob (``--gamma``, ``--n-batches``, ...) can be tried on the
 dense reward here before it costs GPU time on Fetch (``--polyak`` and
 ``--target-update-every`` set how fast the target networks follow).
 
-    python benchmarks/dense_toy.py                                   # ~6 min on 2 cores
+    python benchmarks/dense_toy.py                                   # ~4 min on 2 cores
     python benchmarks/dense_toy.py --reward dense --n-batches 80     # twice the updates
     python benchmarks/dense_toy.py --reward dense --gamma 0.9 --out dense_g09.json
 """
@@ -25,11 +26,16 @@ import sys
 import time
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from ddpg_jax.point_env import TOY_CONFIG, PointCarry  # noqa: E402
-from ddpg_jax.training import init_train_state, make_evaluate, make_train_epoch  # noqa: E402
+from ddpg_jax.training import (  # noqa: E402
+    init_seeds_train_state,
+    make_evaluate,
+    make_seeds_train_epoch,
+)
 
 # The learning test's settings with 64 envs and 40 updates a cycle: the smallest
 # budget at which sparse reliably learns PointCarry.
@@ -41,27 +47,50 @@ BOUNDS = {
 }
 
 
-def train(reward: str, seed: int, epochs: int, eval_every: int, overrides: dict) -> dict:
-    """One run: {reward, seed, epochs: [...], success: [...], seconds}."""
-    env = PointCarry(reward)
+def train(
+    reward: str,
+    seeds: list[int],
+    epochs: int,
+    eval_every: int,
+    overrides: dict,
+    episode_length: int,
+) -> list[dict]:
+    """The seeds' runs, trained side by side in one program (training.make_seeds_train_epoch).
+
+    Returns one {reward, seed, epochs: [...], success: [...], seconds} per
+    seed; ``seconds`` is the wall-clock of all of them together. Each seed
+    computes its single-seed run from PRNGKey(seed), rounded differently, so
+    the two drift apart over training as two builds of one run do.
+    """
+    env = PointCarry(reward, episode_length=episode_length)
     config = dataclasses.replace(BASE, **BOUNDS[reward], **overrides)
-    state = init_train_state(jax.random.PRNGKey(seed), env, config)
-    train_epoch, evaluate = make_train_epoch(env, config), make_evaluate(env, config)
+    keys = jnp.stack([jax.random.PRNGKey(seed) for seed in seeds])
+    states = init_seeds_train_state(keys, env, config)
+    train_epoch = make_seeds_train_epoch(env, config)
+    evaluate = jax.jit(jax.vmap(make_evaluate(env, config), in_axes=(0, 0, None)))
     start = time.perf_counter()
     at, success = [], []
     for epoch in range(1, epochs + 1):
-        state, _ = train_epoch(state)
+        states, _ = train_epoch(states)
         if epoch % eval_every == 0 or epoch == epochs:
             metrics = evaluate(
-                state.actor_params, state.normalizer, jax.random.PRNGKey(10_000 + epoch)
+                states.actor_params, states.normalizer, jax.random.PRNGKey(10_000 + epoch)
             )
             at.append(epoch)
-            success.append(float(metrics["is_success"]))
-            print(
-                f"  {reward} seed {seed} epoch {epoch}: test success {success[-1]:.3f}", flush=True
-            )
+            success.append([float(v) for v in metrics["is_success"]])
+            cells = ", ".join(f"{v:.3f}" for v in success[-1])
+            print(f"  {reward} seeds {seeds} epoch {epoch}: test success {cells}", flush=True)
     seconds = time.perf_counter() - start
-    return {"reward": reward, "seed": seed, "epochs": at, "success": success, "seconds": seconds}
+    return [
+        {
+            "reward": reward,
+            "seed": seed,
+            "epochs": at,
+            "success": [row[i] for row in success],
+            "seconds": seconds,
+        }
+        for i, seed in enumerate(seeds)
+    ]
 
 
 def table(runs: list[dict]) -> str:
@@ -90,7 +119,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--eval-every", type=int, default=10)
     p.add_argument("--num-envs", type=int, default=BASE.num_envs)
     p.add_argument("--n-batches", type=int, default=BASE.n_batches, help="updates per cycle")
-    p.add_argument("--gamma", type=float, default=None, help="default: 1 - 1/T (T = 32)")
+    p.add_argument("--episode-length", type=int, default=32, help="T, steps per episode")
+    p.add_argument("--gamma", type=float, default=None, help="default: 1 - 1/T")
     p.add_argument(
         "--polyak", type=float, default=BASE.polyak, help="target <- polyak·target + ..."
     )
@@ -107,8 +137,10 @@ def parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     p = parser()
     args = p.parse_args(argv)
-    if args.epochs < 1 or args.eval_every < 1:
-        p.error("--epochs and --eval-every must be at least 1")
+    if args.epochs < 1 or args.eval_every < 1 or args.episode_length < 2:
+        p.error("--epochs and --eval-every must be at least 1, --episode-length at least 2")
+    if len(set(args.seeds)) != len(args.seeds):
+        p.error("--seeds must be distinct")
     overrides = {
         "num_envs": args.num_envs,
         "n_batches": args.n_batches,
@@ -122,18 +154,16 @@ def main(argv=None) -> int:
         p.error(str(e))
     runs = []
     for reward in args.reward or ["sparse", "dense"]:
-        for seed in args.seeds:
-            runs.append(train(reward, seed, args.epochs, args.eval_every, overrides))
-            if args.out:  # after each run, so that an interrupted sweep keeps what it finished
-                with open(args.out, "w") as f:
-                    json.dump(
-                        {"settings": {**overrides, "epochs": args.epochs}, "runs": runs},
-                        f,
-                        indent=1,
-                    )
+        runs += train(
+            reward, args.seeds, args.epochs, args.eval_every, overrides, args.episode_length
+        )
+        if args.out:  # after each reward, so that an interrupted sweep keeps what it finished
+            settings = {**overrides, "epochs": args.epochs, "episode_length": args.episode_length}
+            with open(args.out, "w") as f:
+                json.dump({"settings": settings, "runs": runs}, f, indent=1)
     every = args.target_update_every or args.n_batches
     print(
-        f"\nPointCarry, {args.num_envs} envs, {args.n_batches} updates a cycle, gamma {args.gamma}, "
+        f"\nPointCarry (T = {args.episode_length}), {args.num_envs} envs, {args.n_batches} updates a cycle, gamma {args.gamma}, "
         f"polyak {args.polyak} every {every} updates"
     )
     print(table(runs))

@@ -403,10 +403,15 @@ def test_dense_toy_trains_both_rewards_and_tabulates_them(tmp_path, capsys):
     from benchmarks import dense_toy
 
     out = tmp_path / "toy.json"
-    flags = ["--seeds", "0", "--epochs", "2", "--eval-every", "1", "--num-envs", "4"]
+    flags = ["--seeds", "0", "1", "--epochs", "2", "--eval-every", "1", "--num-envs", "4"]
     assert dense_toy.main([*flags, "--n-batches", "2", "--out", str(out)]) == 0
     runs = json.loads(out.read_text())["runs"]
-    assert [(r["reward"], r["epochs"]) for r in runs] == [("sparse", [1, 2]), ("dense", [1, 2])]
+    assert [(r["reward"], r["seed"], r["epochs"]) for r in runs] == [
+        ("sparse", 0, [1, 2]),
+        ("sparse", 1, [1, 2]),
+        ("dense", 0, [1, 2]),
+        ("dense", 1, [1, 2]),
+    ]
     assert all(0.0 <= s <= 1.0 for r in runs for s in r["success"])
     assert "| dense | mean |" in capsys.readouterr().out
     table = dense_toy.table(
@@ -417,3 +422,4 @@ def test_dense_toy_trains_both_rewards_and_tabulates_them(tmp_path, capsys):
     )
     assert table.splitlines()[-1] == "| dense | mean | 30.0 |"
     assert_one_line_usage_error(dense_toy.main, ["--gamma", "1.5"], capsys, "gamma")
+    assert_one_line_usage_error(dense_toy.main, ["--seeds", "1", "1"], capsys, "distinct")
