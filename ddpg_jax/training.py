@@ -264,10 +264,13 @@ def make_seeds_train_epoch(env, config: DDPGConfig, *, donate: bool = True) -> C
 
     The epoch of :func:`make_train_epoch` vmapped over the leading seed axis of
     a stacked state (:func:`init_seeds_train_state`): S learners, each with its
-    own networks, buffer and RNG stream, in one program. Seed s follows the
-    same trajectory as a single-seed run from the same key (float rounding
-    apart), while the device runs S·num_envs envs and S batches per update
-    step, which fills a GPU that one seed's kernels leave partly idle. Metrics
+    own networks, buffer and RNG stream, in one program. Seed s computes what
+    a single-seed run from the same key computes; XLA rounds the two programs
+    differently, and training amplifies that (on PointCarry, parameters 1e-8
+    apart after one update, 1e-4 after 40, O(1e-2) after a few hundred), as
+    for any two builds of one run. Meanwhile the device runs S·num_envs envs
+    and S batches per update step, which fills a GPU that one seed's kernels
+    leave partly idle. Metrics
     carry the seed axis: each is an (S,) array. One device only.
     """
     train_epoch = _epoch_fn(env, config, parallel.DeviceAxis.of(None))
