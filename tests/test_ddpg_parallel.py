@@ -61,10 +61,16 @@ def _max_difference(a, b) -> float:
     return max(diffs)
 
 
-def test_one_device_mesh_equals_the_single_device_epoch():
+@pytest.fixture(scope="module")
+def plain_epoch():
+    """The single-device epoch, compiled once for the tests that compare with it."""
+    return make_train_epoch(_env(), CONFIG)
+
+
+def test_one_device_mesh_equals_the_single_device_epoch(plain_epoch):
     env = _env()
     key = jax.random.PRNGKey(0)
-    plain, plain_epoch = init_train_state(key, env, CONFIG), make_train_epoch(env, CONFIG)
+    plain = init_train_state(key, env, CONFIG)
     mesh = parallel.make_mesh(jax.devices()[:1])
     sharded = init_sharded_train_state(key, env, CONFIG, mesh)
     sharded_epoch = make_train_epoch(env, CONFIG, mesh=mesh)
@@ -83,11 +89,10 @@ def test_one_device_mesh_equals_the_single_device_epoch():
     assert int(sharded.replay.size) == int(plain.replay.size) == 40
 
 
-def test_seeds_in_one_program_follow_their_single_seed_runs():
+def test_seeds_in_one_program_follow_their_single_seed_runs(plain_epoch):
     env = _env()
     keys = jax.random.split(jax.random.PRNGKey(3), 2)
     singles = [init_train_state(k, env, CONFIG) for k in keys]
-    single_epoch = make_train_epoch(env, CONFIG)
     states, seeds_epoch = (
         init_seeds_train_state(keys, env, CONFIG),
         make_seeds_train_epoch(env, CONFIG),
@@ -96,7 +101,7 @@ def test_seeds_in_one_program_follow_their_single_seed_runs():
     for _ in range(2):
         states, metrics = seeds_epoch(states)
         for s in range(2):
-            singles[s], single_metrics = single_epoch(singles[s])
+            singles[s], single_metrics = plain_epoch(singles[s])
             mine = seed_state(states, s)
             # Rounding apart (see the mesh test above); a wrong stream or a mixed seed is O(1).
             np.testing.assert_allclose(
