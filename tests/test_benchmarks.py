@@ -79,6 +79,34 @@ def test_seeds_throughput_compares_s_seeds_with_s_runs_of_one():
     assert alone[0]["speedup"] != alone[0]["speedup"]  # NaN without an S = 1 row
 
 
+def test_seeds_throughput_writes_each_width_as_it_lands(monkeypatch, tmp_path, capsys):
+    """A run stopped at a wider S (out of memory, a time limit) keeps the ones before."""
+    from benchmarks import seeds_throughput
+
+    seen = []
+
+    def time_seeds(env, config, num_seeds, repeats):  # stand-in: compiling takes minutes
+        seen.append(num_seeds)
+        if num_seeds == 4:
+            raise RuntimeError("out of memory")
+        return {"seeds": num_seeds, "compile_s": 9.0, "cycle_s": 0.5 * (1 + num_seeds) / 2}
+
+    monkeypatch.setattr(seeds_throughput, "time_seeds", time_seeds)
+    out = tmp_path / "seeds.json"
+    flags = ["--num-envs", "4", "--steps", "5", "--n-batches", "3", "--batch-size", "16",
+             "--buffer-size", "400", "--n-cycles", "1", "--out", str(out)]  # fmt: skip
+    with pytest.raises(RuntimeError, match="out of memory"):
+        seeds_throughput.main([*flags, "--seeds", "4", "3", "1", "3"])
+    assert seen == [1, 3, 4]  # each width once, narrowest first
+    rows = json.loads(out.read_text())["rows"]
+    assert [r["seeds"] for r in rows] == [1, 3]
+    assert rows[1]["speedup"] == pytest.approx(3 * 0.5 / 1.0)
+    assert rows[1]["env_steps_per_s"] == pytest.approx(3 * 4 * 5 / 1.0)
+    seeds_throughput.main([*flags, "--seeds", "1", "2"])
+    assert "| 2 | 9.0 | 0.750 | 53 | 1.33x |" in capsys.readouterr().out
+    assert_one_line_usage_error(seeds_throughput.main, ["--seeds", "0"], capsys, "seeds")
+
+
 def test_epoch_profile_keeps_each_term_it_measured_when_cut_short(monkeypatch, tmp_path, capsys):
     """Each timing is printed and written to --out as it lands, so a run stopped
     before the last one (a time limit, a crash) keeps what it measured."""
