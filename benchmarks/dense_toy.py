@@ -119,6 +119,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--eval-every", type=int, default=10)
     p.add_argument("--num-envs", type=int, default=BASE.num_envs)
     p.add_argument("--n-batches", type=int, default=BASE.n_batches, help="updates per cycle")
+    p.add_argument("--batch-size", type=int, default=BASE.batch_size, help="transitions per update")
     p.add_argument("--episode-length", type=int, default=32, help="T, steps per episode")
     p.add_argument("--gamma", type=float, default=None, help="default: 1 - 1/T")
     p.add_argument(
@@ -144,6 +145,7 @@ def main(argv=None) -> int:
     overrides = {
         "num_envs": args.num_envs,
         "n_batches": args.n_batches,
+        "batch_size": args.batch_size,
         "gamma": args.gamma,
         "polyak": args.polyak,
         "target_update_every": args.target_update_every,
@@ -163,7 +165,7 @@ def main(argv=None) -> int:
                 json.dump({"settings": settings, "runs": runs}, f, indent=1)
     every = args.target_update_every or args.n_batches
     print(
-        f"\nPointCarry (T = {args.episode_length}), {args.num_envs} envs, {args.n_batches} updates a cycle, gamma {args.gamma}, "
+        f"\nPointCarry (T = {args.episode_length}), {args.num_envs} envs, {args.n_batches} updates of {args.batch_size} a cycle, gamma {args.gamma}, "
         f"polyak {args.polyak} every {every} updates"
     )
     print(table(runs))
