@@ -19,6 +19,9 @@ Data parallel: given a mesh (parallel.make_mesh), the same epoch runs under
 jax.shard_map once per device on its shard of envs and of the buffer, with
 replicated parameters; parallel.DeviceAxis holds its cross-device reductions
 (gradients, normaliser statistics, metrics). See ddpg_jax/parallel.py.
+
+Several seeds: make_seeds_train_epoch vmaps the same epoch over a stacked
+state of independent learners (init_seeds_train_state), one program for all.
 """
 
 from __future__ import annotations
@@ -270,8 +273,8 @@ def make_seeds_train_epoch(env, config: DDPGConfig, *, donate: bool = True) -> C
     apart after one update, 1e-4 after 40, O(1e-2) after a few hundred), as
     for any two builds of one run. Meanwhile the device runs S·num_envs envs
     and S batches per update step, which fills a GPU that one seed's kernels
-    leave partly idle. Metrics
-    carry the seed axis: each is an (S,) array. One device only.
+    leave partly idle. Metrics carry the seed axis: each is an (S,) array.
+    One device only.
     """
     train_epoch = _epoch_fn(env, config, parallel.DeviceAxis.of(None))
     return jax.jit(jax.vmap(train_epoch), donate_argnums=(0,) if donate else ())
