@@ -7,9 +7,10 @@ first get to it, and the dense reward -‖block − goal‖ says nothing about
 that approach. This script trains the project's DDPG + HER on it with either
 reward, its seeds side by side in one program
 (training.make_seeds_train_epoch), and prints test success every
-``--eval-every`` epochs, so that a knob (``--gamma``, ``--n-batches``, ...) can be tried on the
-dense reward here before it costs GPU time on Fetch (``--polyak`` and
-``--target-update-every`` set how fast the target networks follow).
+``--eval-every`` epochs, so that a knob (``--gamma``, ``--n-batches``,
+``--batch-size``, ...) can be tried on the dense reward here before it
+costs GPU time on Fetch (``--polyak`` and ``--target-update-every`` set how
+fast the target networks follow; ``--episode-length`` sets T).
 
     python benchmarks/dense_toy.py                                   # ~3 min on 2 cores
     python benchmarks/dense_toy.py --reward dense --n-batches 80     # twice the updates
