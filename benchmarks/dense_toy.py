@@ -10,7 +10,8 @@ reward, its seeds side by side in one program
 ``--eval-every`` epochs, so that a knob (``--gamma``, ``--n-batches``,
 ``--batch-size``, ...) can be tried on the dense reward here before it
 costs GPU time on Fetch (``--polyak`` and ``--target-update-every`` set how
-fast the target networks follow; ``--episode-length`` sets T).
+fast the target networks follow; ``--episode-length`` sets T, ``--grip``
+adds a grasp).
 
     python benchmarks/dense_toy.py                                   # ~3 min on 2 cores
     python benchmarks/dense_toy.py --reward dense --n-batches 80     # twice the updates
@@ -55,6 +56,7 @@ def train(
     eval_every: int,
     overrides: dict,
     episode_length: int,
+    grip: float | None = None,
 ) -> list[dict]:
     """The seeds' runs, trained side by side in one program (training.make_seeds_train_epoch).
 
@@ -63,7 +65,7 @@ def train(
     computes its single-seed run from PRNGKey(seed), rounded differently, so
     the two drift apart over training as two builds of one run do.
     """
-    env = PointCarry(reward, episode_length=episode_length)
+    env = PointCarry(reward, episode_length=episode_length, grip_threshold=grip)
     config = dataclasses.replace(BASE, **BOUNDS[reward], **overrides)
     keys = jnp.stack([jax.random.PRNGKey(seed) for seed in seeds])
     states = init_seeds_train_state(keys, env, config)
@@ -122,6 +124,12 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--n-batches", type=int, default=BASE.n_batches, help="updates per cycle")
     p.add_argument("--batch-size", type=int, default=BASE.batch_size, help="transitions per update")
     p.add_argument("--episode-length", type=int, default=32, help="T, steps per episode")
+    p.add_argument(
+        "--grip",
+        type=float,
+        default=None,
+        help="add a grasp: the block is held only while a third action exceeds this",
+    )
     p.add_argument("--gamma", type=float, default=None, help="default: 1 - 1/T")
     p.add_argument(
         "--polyak", type=float, default=BASE.polyak, help="target <- polyak·target + ..."
@@ -143,6 +151,8 @@ def main(argv=None) -> int:
         p.error("--epochs and --eval-every must be at least 1, --episode-length at least 2")
     if len(set(args.seeds)) != len(args.seeds):
         p.error("--seeds must be distinct")
+    if args.grip is not None and not -1.0 <= args.grip < 1.0:
+        p.error("--grip must be in [-1, 1)")
     overrides = {
         "num_envs": args.num_envs,
         "n_batches": args.n_batches,
@@ -158,15 +168,26 @@ def main(argv=None) -> int:
     runs = []
     for reward in args.reward or ["sparse", "dense"]:
         runs += train(
-            reward, args.seeds, args.epochs, args.eval_every, overrides, args.episode_length
+            reward,
+            args.seeds,
+            args.epochs,
+            args.eval_every,
+            overrides,
+            args.episode_length,
+            args.grip,
         )
         if args.out:  # after each reward, so that an interrupted sweep keeps what it finished
-            settings = {**overrides, "epochs": args.epochs, "episode_length": args.episode_length}
+            settings = {
+                **overrides,
+                "epochs": args.epochs,
+                "episode_length": args.episode_length,
+                "grip": args.grip,
+            }
             with open(args.out, "w") as f:
                 json.dump({"settings": settings, "runs": runs}, f, indent=1)
     every = args.target_update_every or args.n_batches
     print(
-        f"\nPointCarry (T = {args.episode_length}), {args.num_envs} envs, {args.n_batches} updates of {args.batch_size} a cycle, gamma {args.gamma}, "
+        f"\nPointCarry (T = {args.episode_length}, grip {args.grip}), {args.num_envs} envs, {args.n_batches} updates of {args.batch_size} a cycle, gamma {args.gamma}, "
         f"polyak {args.polyak} every {every} updates"
     )
     print(table(runs))

@@ -153,11 +153,15 @@ class PointCarry:
     -[‖b − g‖ > distance_threshold]; "dense" is eq. 2's block term, -‖b − g‖.
     Neither says anything about the approach to the block, which is what makes
     Fetch's dense reward hard (benchmarks/dense_toy.py).
+
+    ``grip_threshold`` (None: off) adds Fetch's grasp: a third action, the
+    grip, and the block is held only while it is within grab_radius *and*
+    the grip exceeds the threshold (0.5: a quarter of uniform random
+    actions grip).
     """
 
     observation_size = 6
     goal_size = 2
-    action_size = 2
 
     def __init__(
         self,
@@ -167,9 +171,14 @@ class PointCarry:
         grab_radius: float = 0.1,
         distance_threshold: float = 0.05,
         box: float = 0.5,
+        grip_threshold: float | None = None,
     ):
         if reward not in ("sparse", "dense"):
             raise ValueError(f"reward: {reward!r} is not 'sparse' or 'dense'")
+        if grip_threshold is not None and not -1.0 <= grip_threshold < 1.0:
+            raise ValueError(f"grip_threshold: {grip_threshold} is not None or in [-1, 1)")
+        self.grip_threshold = grip_threshold
+        self.action_size = 2 if grip_threshold is None else 3
         self.reward = reward
         self.episode_length = episode_length
         self.step_size = step_size
@@ -207,8 +216,11 @@ class PointCarry:
 
     def step(self, state: State, action: jax.Array) -> State:
         agent, block = state.data["agent"], state.data["block"]
-        moved = jnp.clip(agent + self.step_size * jnp.clip(action, -1.0, 1.0), -1.0, 1.0)
+        action = jnp.clip(action, -1.0, 1.0)
+        moved = jnp.clip(agent + self.step_size * action[:2], -1.0, 1.0)
         held = jnp.linalg.norm(block - agent) < self.grab_radius
+        if self.grip_threshold is not None:
+            held = held & (action[2] > self.grip_threshold)
         block = jnp.where(held, block + moved - agent, block)
         data = {**state.data, "agent": moved, "block": block}
         reward = self.compute_reward(block, data["goal"], {})

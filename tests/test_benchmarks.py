@@ -451,3 +451,4 @@ def test_dense_toy_trains_both_rewards_and_tabulates_them(tmp_path, capsys):
     assert table.splitlines()[-1] == "| dense | mean | 30.0 |"
     assert_one_line_usage_error(dense_toy.main, ["--gamma", "1.5"], capsys, "gamma")
     assert_one_line_usage_error(dense_toy.main, ["--seeds", "1", "1"], capsys, "distinct")
+    assert_one_line_usage_error(dense_toy.main, ["--grip", "1"], capsys, "--grip")

@@ -66,6 +66,26 @@ def test_point_carry_moves_the_block_only_while_the_agent_holds_it():
     assert float(state.metrics["is_success"]) == 0.0 and float(state.done) == 0.0
 
 
+def test_point_carry_with_a_grip_holds_the_block_only_while_gripping():
+    env = PointCarry("sparse", grip_threshold=0.5)
+    assert env.action_size == 3
+    start = carry_state(env, [0.0, 0.0], [0.05, 0.0], [0.3, 0.4])
+    # Within grab_radius but the grip at 0.5 (not above the threshold): the block stays.
+    state = env.step(start, jnp.asarray([1.0, 0.0, 0.5]))
+    np.testing.assert_allclose(state.data["agent"], [0.1, 0.0], atol=1e-7)
+    np.testing.assert_allclose(state.data["block"], [0.05, 0.0], atol=1e-7)
+    # Gripping: the block moves with the agent.
+    state = env.step(start, jnp.asarray([1.0, 0.0, 0.9]))
+    np.testing.assert_allclose(state.data["block"], [0.15, 0.0], atol=1e-7)
+    # Gripping far from the block holds nothing.
+    far = carry_state(env, [0.0, 0.0], [0.3, 0.0], [0.3, 0.4])
+    np.testing.assert_allclose(
+        env.step(far, jnp.asarray([1.0, 0.0, 1.0])).data["block"], [0.3, 0.0]
+    )
+    with pytest.raises(ValueError, match="grip_threshold"):
+        PointCarry(grip_threshold=1.0)
+
+
 def test_point_carry_rewards_and_episode_end():
     sparse, dense = PointCarry("sparse"), PointCarry("dense")
     ag = jnp.asarray([[0.0, 0.0], [0.0, 0.04], [0.0, 0.3]])
