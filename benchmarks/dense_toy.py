@@ -135,6 +135,12 @@ def parser() -> argparse.ArgumentParser:
         "--polyak", type=float, default=BASE.polyak, help="target <- polyak·target + ..."
     )
     p.add_argument(
+        "--action-l2",
+        type=float,
+        default=BASE.action_l2,
+        help="weight of mean(μ(s)²) in the actor loss",
+    )
+    p.add_argument(
         "--target-update-every",
         type=int,
         default=None,
@@ -159,6 +165,7 @@ def main(argv=None) -> int:
         "batch_size": args.batch_size,
         "gamma": args.gamma,
         "polyak": args.polyak,
+        "action_l2": args.action_l2,
         "target_update_every": args.target_update_every,
     }
     try:
