@@ -176,7 +176,7 @@ class PointCarry:
         if reward not in ("sparse", "dense"):
             raise ValueError(f"reward: {reward!r} is not 'sparse' or 'dense'")
         if grip_threshold is not None and not -1.0 <= grip_threshold < 1.0:
-            raise ValueError(f"grip_threshold: {grip_threshold} is not None or in [-1, 1)")
+            raise ValueError(f"grip_threshold: {grip_threshold} must be None or in [-1, 1)")
         self.grip_threshold = grip_threshold
         self.action_size = 2 if grip_threshold is None else 3
         self.reward = reward
