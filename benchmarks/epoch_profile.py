@@ -44,14 +44,24 @@ from mjx_fetch import EnvConfig, FetchPickAndPlace  # noqa: E402
 def time_epoch(env, config, repeats: int) -> tuple[float, float]:
     """(compile s, best seconds per cycle) of the jitted training epoch."""
     train_epoch = make_train_epoch(env, config, donate=True)
-    state = {"ts": init_train_state(jax.random.PRNGKey(0), env, config)}
+    state = init_train_state(jax.random.PRNGKey(0), env, config)
+    return time_donating_epoch(train_epoch, state, config.n_cycles, repeats)
+
+
+def time_donating_epoch(train_epoch, state, n_cycles: int, repeats: int) -> tuple[float, float]:
+    """(compile s, best seconds per cycle) of ``train_epoch(state) -> (state, metrics)``.
+
+    Each call donates the state it is given, so the next call takes the one
+    it returned.
+    """
+    holder = {"ts": state}
 
     def call(_):
-        state["ts"], metrics = train_epoch(state["ts"])
+        holder["ts"], metrics = train_epoch(holder["ts"])
         return metrics
 
     first, best = best_time(call, repeats)
-    return first - best, best / config.n_cycles
+    return first - best, best / n_cycles
 
 
 def profile(env_config: EnvConfig, config, repeats: int, progress=None) -> dict:

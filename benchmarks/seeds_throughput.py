@@ -23,8 +23,7 @@ import time
 import jax
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-from benchmarks.env_throughput import best_time  # noqa: E402
-from benchmarks.epoch_profile import configs, parser, write_json  # noqa: E402
+from benchmarks.epoch_profile import configs, parser, time_donating_epoch, write_json  # noqa: E402
 from ddpg_jax.training import init_seeds_train_state, make_seeds_train_epoch  # noqa: E402
 from mjx_fetch import FetchPickAndPlace  # noqa: E402
 
@@ -33,15 +32,9 @@ def time_seeds(env, config, num_seeds: int, repeats: int) -> dict:
     """Compile seconds and best seconds per cycle of the S-seed epoch."""
     train_epoch = make_seeds_train_epoch(env, config, donate=True)
     keys = jax.random.split(jax.random.PRNGKey(0), num_seeds)
-    state = {"ts": init_seeds_train_state(keys, env, config)}
-
-    def call(_):
-        state["ts"], metrics = train_epoch(state["ts"])
-        return metrics
-
-    first, best = best_time(call, repeats)
-    state.clear()  # free the S buffers before the next width allocates its own
-    return {"seeds": num_seeds, "compile_s": first - best, "cycle_s": best / config.n_cycles}
+    states = init_seeds_train_state(keys, env, config)
+    compile_s, cycle_s = time_donating_epoch(train_epoch, states, config.n_cycles, repeats)
+    return {"seeds": num_seeds, "compile_s": compile_s, "cycle_s": cycle_s}
 
 
 def summarise(rows: list[dict], env_steps_per_cycle: int) -> list[dict]:
