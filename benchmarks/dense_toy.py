@@ -157,8 +157,10 @@ def main(argv=None) -> int:
         p.error("--epochs and --eval-every must be at least 1, --episode-length at least 2")
     if len(set(args.seeds)) != len(args.seeds):
         p.error("--seeds must be distinct")
-    if args.grip is not None and not -1.0 <= args.grip < 1.0:
-        p.error("--grip must be in [-1, 1)")
+    try:
+        PointCarry(grip_threshold=args.grip)  # the env names a bad threshold
+    except ValueError as e:
+        p.error(f"--grip: {e}")
     overrides = {
         "num_envs": args.num_envs,
         "n_batches": args.n_batches,
@@ -194,7 +196,8 @@ def main(argv=None) -> int:
                 json.dump({"settings": settings, "runs": runs}, f, indent=1)
     every = args.target_update_every or args.n_batches
     print(
-        f"\nPointCarry (T = {args.episode_length}, grip {args.grip}), {args.num_envs} envs, {args.n_batches} updates of {args.batch_size} a cycle, gamma {args.gamma}, "
+        f"\nPointCarry (T = {args.episode_length}, grip {args.grip}), {args.num_envs} envs, "
+        f"{args.n_batches} updates of {args.batch_size} a cycle, gamma {args.gamma}, "
         f"polyak {args.polyak} every {every} updates"
     )
     print(table(runs))

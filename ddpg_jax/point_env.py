@@ -144,7 +144,7 @@ class PointReach:
 class PointCarry:
     """A point that carries a block to a goal: Fetch's pick-and-place in two dimensions.
 
-    The agent (point p) moves by step_size·clip(a, -1, 1) per step, clipped to
+    The agent (point p) moves by step_size·clip(a[:2], -1, 1) per step, clipped to
     [-1, 1]^2. A block b that is within ``grab_radius`` of p at the start of a
     step moves with p during it; otherwise it stays put. Agent, block and goal
     start uniform in [-box, box]^2. The goal is for the block (achieved_goal = b);
