@@ -170,8 +170,8 @@ def main(argv=None) -> int:
         "action_l2": args.action_l2,
         "target_update_every": args.target_update_every,
     }
-    try:
-        dataclasses.replace(BASE, **overrides)  # DDPGConfig names a bad value
+    try:  # DDPGConfig names a bad value, or a buffer one cycle does not fit
+        dataclasses.replace(BASE, **overrides).capacity_episodes(args.episode_length)
     except ValueError as e:
         p.error(str(e))
     runs = []

@@ -58,7 +58,7 @@ class TrainState:
     critic_opt_state: Any
     normalizer: norm_lib.NormalizerState
     replay: replay_lib.ReplayState
-    key: jax.Array  # raw uint32 (2,) PRNG key
+    key: jax.Array  # raw uint32 (2,) PRNG key ((S, 2) in a stacked seeds state)
     episodes: jax.Array  # int32 (): env episodes collected (env steps = episodes · T)
     updates: jax.Array  # int32 (): gradient updates done
     cycles: jax.Array  # int32 ()
@@ -258,7 +258,14 @@ def init_seeds_train_state(keys: jax.Array, env, config: DDPGConfig) -> TrainSta
 
 
 def seed_state(states: TrainState, seed: int) -> TrainState:
-    """Seed ``seed``'s TrainState from a stacked one (:func:`init_seeds_train_state`)."""
+    """Seed ``seed``'s TrainState from a stacked one (:func:`init_seeds_train_state`).
+
+    Negative ``seed`` counts from the end; out of range is an IndexError
+    (JAX would clamp the index and hand back another seed's learner).
+    """
+    num_seeds = states.epochs.shape[0]
+    if not -num_seeds <= seed < num_seeds:
+        raise IndexError(f"seed {seed} out of range for {num_seeds} seeds")
     return jax.tree.map(lambda x: x[seed], states)
 
 
@@ -271,10 +278,12 @@ def make_seeds_train_epoch(env, config: DDPGConfig, *, donate: bool = True) -> C
     a single-seed run from the same key computes; XLA rounds the two programs
     differently, and training amplifies that (on PointCarry, parameters 1e-8
     apart after one update, 1e-4 after 40, O(1e-2) after a few hundred), as
-    for any two builds of one run. Meanwhile the device runs S·num_envs envs
-    and S batches per update step, which fills a GPU that one seed's kernels
-    leave partly idle. Metrics carry the seed axis: each is an (S,) array.
-    One device only.
+    for any two builds of one run (figures measured by hand when this was
+    written; the test checks 1e-4 after two PointReach epochs). Meanwhile the
+    device runs S·num_envs envs and S batches per update step, which is
+    expected to fill a GPU that one seed's kernels leave partly idle (not yet
+    measured on a GPU: ``benchmarks/seeds_throughput.py``, NOTES v22).
+    Metrics carry the seed axis: each is an (S,) array. One device only.
     """
     train_epoch = _epoch_fn(env, config, parallel.DeviceAxis.of(None))
     return jax.jit(jax.vmap(train_epoch), donate_argnums=(0,) if donate else ())

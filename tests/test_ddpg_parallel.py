@@ -115,6 +115,17 @@ def test_seeds_in_one_program_follow_their_single_seed_runs(plain_epoch):
         _max_difference(seed_state(states, 0).actor_params, seed_state(states, 1).actor_params)
         > 1e-2
     )
+    assert _max_difference(seed_state(states, -1), seed_state(states, 1)) == 0.0
+    with pytest.raises(IndexError, match="seed 2 out of range for 2 seeds"):
+        seed_state(states, 2)  # JAX alone would clamp it to seed 1
+
+    from benchmarks.epoch_profile import time_donating_epoch
+
+    # The benchmarks' timer: each call takes the state the last one returned
+    # (a donated one reused would raise), and nothing compiles again.
+    compile_s, cycle_s = time_donating_epoch(seeds_epoch, states, CONFIG.n_cycles, repeats=2)
+    assert 0.0 < cycle_s < float("inf") and compile_s == compile_s
+    assert states.epochs.is_deleted() and seeds_epoch._cache_size() == 1
 
 
 def test_sizes_must_divide_by_the_device_count():
