@@ -11,7 +11,7 @@ reward, its seeds side by side in one program
 ``--batch-size``, ...) can be tried on the dense reward here before it
 costs GPU time on Fetch (``--polyak`` and ``--target-update-every`` set how
 fast the target networks follow; ``--episode-length`` sets T, ``--grip``
-adds a grasp).
+adds a grasp by a threshold, ``--fingers`` one by Fetch-like fingers).
 
     python benchmarks/dense_toy.py                                   # ~3 min on 2 cores
     python benchmarks/dense_toy.py --reward dense --n-batches 80     # twice the updates
@@ -56,16 +56,17 @@ def train(
     eval_every: int,
     overrides: dict,
     episode_length: int,
-    grip: float | None = None,
+    grasp: dict | None = None,
 ) -> list[dict]:
     """The seeds' runs, trained side by side in one program (training.make_seeds_train_epoch).
 
     Returns one {reward, seed, epochs: [...], success: [...], seconds} per
     seed; ``seconds`` is the wall-clock of all of them together. Each seed
     computes its single-seed run from PRNGKey(seed), rounded differently, so
-    the two drift apart over training as two builds of one run do.
+    the two drift apart over training as two builds of one run do. ``grasp``:
+    PointCarry's grip_threshold or finger_speed.
     """
-    env = PointCarry(reward, episode_length=episode_length, grip_threshold=grip)
+    env = PointCarry(reward, episode_length=episode_length, **(grasp or {}))
     config = dataclasses.replace(BASE, **BOUNDS[reward], **overrides)
     keys = jnp.stack([jax.random.PRNGKey(seed) for seed in seeds])
     states = init_seeds_train_state(keys, env, config)
@@ -130,6 +131,14 @@ def parser() -> argparse.ArgumentParser:
         default=None,
         help="add a grasp: the block is held only while a third action exceeds this",
     )
+    p.add_argument(
+        "--fingers",
+        type=float,
+        default=None,
+        metavar="SPEED",
+        help="add a grasp by fingers that a third action opens and closes at this speed "
+        "(Fetch's scale: 24); the block is caught by closing them around it",
+    )
     p.add_argument("--gamma", type=float, default=None, help="default: 1 - 1/T")
     p.add_argument(
         "--polyak", type=float, default=BASE.polyak, help="target <- polyak·target + ..."
@@ -157,10 +166,11 @@ def main(argv=None) -> int:
         p.error("--epochs and --eval-every must be at least 1, --episode-length at least 2")
     if len(set(args.seeds)) != len(args.seeds):
         p.error("--seeds must be distinct")
+    grasp = {"grip_threshold": args.grip, "finger_speed": args.fingers}
     try:
-        PointCarry(grip_threshold=args.grip)  # the env names a bad threshold
+        PointCarry(**grasp)  # the env names a bad threshold or speed, or both given
     except ValueError as e:
-        p.error(f"--grip: {e}")
+        p.error(f"--grip/--fingers: {e}")
     overrides = {
         "num_envs": args.num_envs,
         "n_batches": args.n_batches,
@@ -183,7 +193,7 @@ def main(argv=None) -> int:
             args.eval_every,
             overrides,
             args.episode_length,
-            args.grip,
+            grasp,
         )
         if args.out:  # after each reward, so that an interrupted sweep keeps what it finished
             settings = {
@@ -191,12 +201,14 @@ def main(argv=None) -> int:
                 "epochs": args.epochs,
                 "episode_length": args.episode_length,
                 "grip": args.grip,
+                "fingers": args.fingers,
             }
             with open(args.out, "w") as f:
                 json.dump({"settings": settings, "runs": runs}, f, indent=1)
     every = args.target_update_every or args.n_batches
     print(
-        f"\nPointCarry (T = {args.episode_length}, grip {args.grip}), {args.num_envs} envs, "
+        f"\nPointCarry (T = {args.episode_length}, grip {args.grip}, fingers {args.fingers}), "
+        f"{args.num_envs} envs, "
         f"{args.n_batches} updates of {args.batch_size} a cycle, gamma {args.gamma}, "
         f"polyak {args.polyak} every {every} updates"
     )

@@ -158,9 +158,20 @@ class PointCarry:
     grip, and the block is held only while it is within grab_radius *and*
     the grip exceeds the threshold (0.5: a quarter of uniform random
     actions grip).
+
+    ``finger_speed`` (None: off; not with ``grip_threshold``) adds Fetch's
+    grasp as Fetch's fingers work: the third action moves an opening
+    o in [0, 1] by finger_speed·a[2] a step, relative to where the fingers
+    are (Fetch drives them by ctrl = q + a[3]); o starts at 0, closed. The
+    block is caught when the fingers close (o from ≥ 1/2 to < 1/2) with it
+    within grab_radius, carried while they stay closed, and dropped when
+    they open. Closed fingers stay closed under a[2] ≤ 0, so holding costs
+    the actor's action penalty next to nothing; what has to be learnt is
+    the order: open, reach, close. 24 is Fetch's scale (its fingers cross
+    their 5 cm travel under |a[3]| ≈ 0.04 in one step). The observation
+    gains o.
     """
 
-    observation_size = 6
     goal_size = 2
 
     def __init__(
@@ -172,13 +183,20 @@ class PointCarry:
         distance_threshold: float = 0.05,
         box: float = 0.5,
         grip_threshold: float | None = None,
+        finger_speed: float | None = None,
     ):
         if reward not in ("sparse", "dense"):
             raise ValueError(f"reward: {reward!r} is not 'sparse' or 'dense'")
         if grip_threshold is not None and not -1.0 <= grip_threshold < 1.0:
             raise ValueError(f"grip_threshold: {grip_threshold} must be None or in [-1, 1)")
+        if finger_speed is not None and not finger_speed > 0:
+            raise ValueError(f"finger_speed: {finger_speed} must be None or above 0")
+        if grip_threshold is not None and finger_speed is not None:
+            raise ValueError("grip_threshold and finger_speed are two grasps: give one")
         self.grip_threshold = grip_threshold
-        self.action_size = 2 if grip_threshold is None else 3
+        self.finger_speed = finger_speed
+        self.action_size = 2 if grip_threshold is None and finger_speed is None else 3
+        self.observation_size = 6 if finger_speed is None else 7
         self.reward = reward
         self.episode_length = episode_length
         self.step_size = step_size
@@ -196,10 +214,13 @@ class PointCarry:
     def _state(self, data: dict, reward, step) -> State:
         agent, block, goal = data["agent"], data["block"], data["goal"]
         distance = jnp.linalg.norm(block - goal)
+        observation = [agent, block, block - agent]
+        if self.finger_speed is not None:
+            observation.append(data["fingers"][None])
         return State(
             data=data,
             obs={
-                "observation": jnp.concatenate([agent, block, block - agent]),
+                "observation": jnp.concatenate(observation),
                 "achieved_goal": block,
                 "desired_goal": goal,
             },
@@ -212,6 +233,8 @@ class PointCarry:
     def reset(self, key: jax.Array) -> State:
         agent, block, goal = jax.random.uniform(key, (3, 2), minval=-self.box, maxval=self.box)
         data = {"agent": agent, "block": block, "goal": goal}
+        if self.finger_speed is not None:
+            data = {**data, "fingers": jnp.zeros(()), "held": jnp.zeros((), bool)}
         return self._state(data, jnp.zeros((), jnp.float32), jnp.zeros((), jnp.int32))
 
     def step(self, state: State, action: jax.Array) -> State:
@@ -219,9 +242,16 @@ class PointCarry:
         action = jnp.clip(action, -1.0, 1.0)
         moved = jnp.clip(agent + self.step_size * action[:2], -1.0, 1.0)
         held = jnp.linalg.norm(block - agent) < self.grab_radius
+        data = {**state.data}
         if self.grip_threshold is not None:
             held = held & (action[2] > self.grip_threshold)
+        if self.finger_speed is not None:
+            was_open = state.data["fingers"] >= 0.5
+            fingers = jnp.clip(state.data["fingers"] + self.finger_speed * action[2], 0.0, 1.0)
+            closed = fingers < 0.5
+            held = closed & (state.data["held"] | (was_open & held))
+            data.update(fingers=fingers, held=held)
         block = jnp.where(held, block + moved - agent, block)
-        data = {**state.data, "agent": moved, "block": block}
+        data.update(agent=moved, block=block)
         reward = self.compute_reward(block, data["goal"], {})
         return self._state(data, reward, state.info["step"] + 1)

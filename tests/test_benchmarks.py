@@ -453,8 +453,11 @@ def test_dense_toy_trains_both_rewards_and_tabulates_them(tmp_path, capsys):
     assert_one_line_usage_error(dense_toy.main, ["--seeds", "1", "1"], capsys, "distinct")
     assert_one_line_usage_error(dense_toy.main, ["--grip", "1"], capsys, "--grip")
     assert_one_line_usage_error(dense_toy.main, ["--num-envs", "4096"], capsys, "buffer")
-    # With the grasp: a third action, trained through the same pipeline.
-    grip_flags = ["--seeds", "0", "--reward", "dense", "--grip", "0.5", "--n-batches", "2"]
+    # With Fetch-like fingers: a third action and a seventh observation, trained alike.
+    grip_flags = ["--seeds", "0", "--reward", "dense", "--fingers", "24", "--n-batches", "2"]
     assert dense_toy.main([*flags[3:], *grip_flags, "--out", str(out)]) == 0
     saved = json.loads(out.read_text())
-    assert saved["settings"]["grip"] == 0.5 and len(saved["runs"]) == 1
+    assert saved["settings"]["fingers"] == 24 and len(saved["runs"]) == 1
+    assert_one_line_usage_error(
+        dense_toy.main, ["--grip", "0.5", "--fingers", "24"], capsys, "give one"
+    )

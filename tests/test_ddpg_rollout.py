@@ -86,6 +86,47 @@ def test_point_carry_with_a_grip_holds_the_block_only_while_gripping():
         PointCarry(grip_threshold=1.0)
 
 
+def test_point_carry_with_fingers_catches_the_block_only_by_closing_around_it():
+    env = PointCarry("sparse", finger_speed=24.0)
+    assert (env.action_size, env.observation_size) == (3, 7)
+    right, goal = [1.0, 0.0], [0.3, 0.4]
+
+    def at_block(fingers, held=False):  # agent at 0, block 0.05 away, fingers as given
+        state = carry_state(env, [0.0, 0.0], [0.05, 0.0], goal)
+        extra = {"fingers": jnp.asarray(fingers), "held": jnp.asarray(held)}
+        return state.replace(data={**state.data, **extra})
+
+    # Closed fingers at the block hold nothing, whatever the command.
+    for grip in (-1.0, 0.0, 0.01):
+        state = env.step(at_block(0.0), jnp.asarray([*right, grip]))
+        np.testing.assert_allclose(state.data["block"], [0.05, 0.0], atol=1e-7)
+    # Open fingers that close at the block catch it: it moves with the agent.
+    state = env.step(at_block(1.0), jnp.asarray([*right, -0.03]))  # 1 - 24 * 0.03 = 0.28
+    np.testing.assert_allclose(state.data["fingers"], 0.28, atol=1e-6)
+    np.testing.assert_allclose(state.data["block"], [0.15, 0.0], atol=1e-7)
+    assert bool(state.data["held"]) and float(state.obs["observation"][-1]) == pytest.approx(0.28)
+    # Held, it stays held under a zero command (no force needed) ...
+    state = env.step(state, jnp.asarray([*right, 0.0]))
+    np.testing.assert_allclose(state.data["block"], [0.25, 0.0], atol=1e-6)
+    # ... and opening drops it where it is.
+    state = env.step(state, jnp.asarray([*right, 0.5]))
+    assert not bool(state.data["held"])
+    np.testing.assert_allclose(state.data["block"], [0.25, 0.0], atol=1e-6)
+    # Open fingers that stay open push nothing along.
+    state = env.step(at_block(1.0), jnp.asarray([*right, 0.0]))
+    np.testing.assert_allclose(state.data["block"], [0.05, 0.0], atol=1e-7)
+    # Closing away from the block catches nothing.
+    far = carry_state(env, [0.0, 0.0], [0.3, 0.0], goal)
+    far = far.replace(data={**far.data, "fingers": jnp.asarray(1.0), "held": jnp.asarray(False)})
+    np.testing.assert_allclose(env.step(far, jnp.asarray([*right, -1.0])).data["block"], [0.3, 0.0])
+    state = env.reset(jax.random.PRNGKey(2))
+    assert float(state.data["fingers"]) == 0.0 and state.obs["observation"].shape == (7,)
+    with pytest.raises(ValueError, match="finger_speed"):
+        PointCarry(finger_speed=0.0)
+    with pytest.raises(ValueError, match="give one"):
+        PointCarry(grip_threshold=0.5, finger_speed=24.0)
+
+
 def test_point_carry_rewards_and_episode_end():
     sparse, dense = PointCarry("sparse"), PointCarry("dense")
     ag = jnp.asarray([[0.0, 0.0], [0.0, 0.04], [0.0, 0.3]])
