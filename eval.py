@@ -70,6 +70,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="--video: episodes to render (default: %(default)s)")  # fmt: skip
     parser.add_argument("--video-size", type=parse_size, default=(640, 480), metavar="WxH",
                         help="--video: frame size in pixels (default: 640x480)")  # fmt: skip
+    parser.add_argument("--epoch", type=parse_int, default=None,
+                        help="evaluate (or render) this kept checkpoint instead of the last, e.g. "
+                        "a run's best epoch in metrics.csv (train.py --keep-checkpoints keeps more)")  # fmt: skip
     parser.add_argument("--seed", type=parse_int, default=0,
                         help="seed of the evaluation episodes (default: %(default)s)")  # fmt: skip
     parser.add_argument("--chunk", type=parse_int, default=evaluation.DEFAULT_CHUNK,
@@ -115,7 +118,7 @@ def _video(args) -> int:
         )
     video.video_path(args.video)  # a bad name fails before anything loads
     video.select_gl_backend()
-    policy = run_lib.load_policy(run_dir)
+    policy = run_lib.load_policy(run_dir, args.epoch)
     width, height = args.video_size
     result = video.render_video(
         policy, args.video, episodes=args.video_episodes, seed=args.seed, height=height, width=width
@@ -137,7 +140,7 @@ def _gymnasium(args) -> int:
     evaluation.check_counts(episodes, args.chunk)
     record = reference_eval.evaluate_run_reference(
         run_dir, episodes, seed=args.seed, chunk=args.chunk, mjx=not args.no_mjx,
-        progress=_progress(),
+        progress=_progress(), epoch=args.epoch,
     )  # fmt: skip
     print(f"{run_dir}: epoch {record['checkpoint_epoch']}, wrote eval_gymnasium.json")
     print()
@@ -164,7 +167,7 @@ def main(argv: list[str] | None = None) -> int:
         for run_dir in args.run:
             record = evaluation.evaluate_run(
                 run_dir, episodes, seed=args.seed, chunk=args.chunk, progress=_progress(),
-                reuse=args.reuse,
+                reuse=args.reuse, epoch=args.epoch,
             )  # fmt: skip
             if record.get("reused"):
                 print(f"{run_dir}: epoch {record['checkpoint_epoch']}, from its eval.json")

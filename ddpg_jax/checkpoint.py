@@ -147,13 +147,17 @@ def restore_state_read_only(
 
     For evaluation: writes nothing under ``directory`` (no ``create``, no
     cleanup of old steps) and never reads the replay buffer. ``template``'s
-    replay is ignored. Raises FileNotFoundError when there is no checkpoint.
+    replay is ignored. Raises FileNotFoundError when there is no checkpoint,
+    LookupError when ``epoch`` is not one of those kept.
     """
     directory = Path(directory).absolute()
     with _read_only_manager(directory) as manager:
-        epoch = manager.latest_step() if epoch is None else epoch
-        if epoch is None:
+        kept = sorted(manager.all_steps())
+        if not kept:
             raise FileNotFoundError(f"no checkpoint in {directory}")
+        epoch = kept[-1] if epoch is None else epoch
+        if epoch not in kept:
+            raise LookupError(f"no checkpoint of epoch {epoch} in {directory}; kept: {kept}")
         items = {
             "state": ocp.args.StandardRestore(abstract_like(template.replace(replay=None))),
             "meta": ocp.args.JsonRestore(),

@@ -301,22 +301,25 @@ def evaluate_run(
     progress: Callable | None = None,
     write: bool = True,
     reuse: bool = False,
+    epoch: int | None = None,
 ) -> dict:
     """Evaluates a run's last checkpoint; writes eval.json and eval.md into the run dir.
 
     ``reuse``: return the run's eval.json instead, marked ``"reused": True``,
     when it holds the same checkpoint epoch, episode count and seed.
+    ``epoch``: evaluate that kept checkpoint instead of the last (the record
+    says which, as ``checkpoint_epoch``).
     """
     check_counts(episodes, chunk)
     if reuse:  # decided from config.json and the checkpoint index: no env, no restore
         run_dir = Path(run_dir)
         config, spec = run_lib.read_run_spec(run_dir)
-        epoch = run_lib.latest_checkpoint_epoch(run_dir)
-        spec = run_lib.spec_trained_at(config, spec, epoch)  # as load_policy's
-        stored = matching_record(run_dir, epoch, episodes, seed)
+        at = run_lib.latest_checkpoint_epoch(run_dir) if epoch is None else epoch
+        spec = run_lib.spec_trained_at(config, spec, at)  # as load_policy's
+        stored = matching_record(run_dir, at, episodes, seed)
         if stored is not None:
             return {**stored, "run_dir": str(run_dir), **_identity(spec), "reused": True}
-    policy = run_lib.load_policy(run_dir)
+    policy = run_lib.load_policy(run_dir, epoch)
     result = evaluate_policy(policy, episodes, seed=seed, chunk=chunk, progress=progress)
     case = case_of(policy.spec)
     record = {

@@ -147,8 +147,9 @@ def evaluate_run_reference(
     mjx: bool = True,
     progress: Callable | None = None,
     write: bool = True,
+    epoch: int | None = None,
 ) -> dict:
-    """The reference's success beside the MJX env's, for a run's last checkpoint.
+    """The reference's success beside the MJX env's, for a run's last checkpoint (or ``epoch``'s).
 
     The MJX numbers come from the run's eval.json when it holds the same
     checkpoint, episode count and seed, else from a fresh evaluation (which
@@ -159,13 +160,19 @@ def evaluate_run_reference(
 
     evaluation.check_counts(episodes, chunk)
     _check_stored_run(Path(run_dir))  # refuse S2 / 5-D runs before loading anything
-    policy = run_lib.load_policy(run_dir)
+    policy = run_lib.load_policy(run_dir, epoch)
     check_reference_compatible(policy.spec)
     reference_result = evaluate_reference(policy, episodes, seed=seed, progress=progress)
     mjx_record, source = None, None
     if mjx:
         mjx_record = evaluation.evaluate_run(
-            policy.run_dir, episodes, seed=seed, chunk=chunk, progress=progress, reuse=True
+            policy.run_dir,
+            episodes,
+            seed=seed,
+            chunk=chunk,
+            progress=progress,
+            reuse=True,
+            epoch=policy.epoch,
         )
         source = "eval.json" if mjx_record.get("reused") else "evaluated"
     mjx_part = None

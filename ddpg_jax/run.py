@@ -1350,8 +1350,10 @@ def load_policy(run_dir: str | Path, epoch: int | None = None) -> PolicyCheckpoi
     checkpoint from before a curriculum stage or a resume's change, the
     values in force then.
 
+    ``epoch``: that checkpoint (one of those kept) instead of the newest.
     Raises RunError (one line) for a missing run, a missing or unreadable
-    checkpoint, or one that does not fit the env rebuilt from config.json.
+    checkpoint, an epoch not kept, or a checkpoint that does not fit the env
+    rebuilt from config.json.
     """
     from ddpg_jax.checkpoint import restore_state_read_only
 
@@ -1369,6 +1371,8 @@ def load_policy(run_dir: str | Path, epoch: int | None = None) -> PolicyCheckpoi
         state, meta, epoch = restore_state_read_only(checkpoints, shapes, epoch)
     except FileNotFoundError:
         raise _no_checkpoint(run_dir) from None
+    except LookupError as e:  # an epoch not kept
+        raise RunError(str(e)) from None
     except Exception as e:  # orbax reports corrupt files and mismatched trees in many ways
         text = str(e).strip()
         first = text.splitlines()[0] if text else type(e).__name__

@@ -295,6 +295,31 @@ def test_bad_counts_fail_cleanly(run_dir, args, message):
     _fails(["--run", run_dir, *args], message)
 
 
+def test_epoch_picks_a_kept_checkpoint_and_an_unkept_one_fails_cleanly(run_dir, tmp_path):
+    longer = tmp_path / "longer"
+    shutil.copytree(run_dir, longer)
+    cache = run_dir.parent / "jax_cache"
+    code, _, err = _capture(
+        train_cli.main, ["--resume", longer, "--epochs", 2, "--jax-cache-dir", cache]
+    )
+    assert code == 0, err
+    code, out, err = evaluate("--run", longer, "--episodes", 20)
+    assert code == 0 and "epoch 2," in out, err
+    last = json.loads((longer / "eval.json").read_text())
+    code, out, err = evaluate("--run", longer, "--episodes", 20, "--epoch", 1)
+    assert code == 0 and "epoch 1," in out, err
+    first = json.loads((longer / "eval.json").read_text())
+    assert (first["checkpoint_epoch"], last["checkpoint_epoch"]) == (1, 2)
+    # Epoch 1 of the longer run is the fixture's run: the same policy, the same numbers.
+    assert evaluation.evaluate_policy(run_lib.load_policy(longer, 1), 20)["success"] == (
+        evaluation.evaluate_policy(run_lib.load_policy(run_dir), 20)["success"]
+    )
+    code, out, err = evaluate("--run", longer, "--episodes", 20, "--epoch", 1, "--reuse")
+    assert code == 0 and "epoch 1, from its eval.json" in out, err
+    _fails(["--run", longer, "--episodes", 20, "--epoch", 3], "no checkpoint of epoch 3")
+    _fails(["--run", longer, "--episodes", 20, "--epoch", 3], "kept: [1, 2]")
+
+
 def test_missing_and_corrupt_checkpoints_fail_cleanly(run_dir, tmp_path):
     empty = tmp_path / "empty"
     shutil.copytree(run_dir, empty)
