@@ -137,7 +137,7 @@ def parser() -> argparse.ArgumentParser:
         default=None,
         metavar="SPEED",
         help="add a grasp by fingers that a third action opens and closes at this speed "
-        "(Fetch's scale: 24); the block is caught by closing them around it",
+        "(Fetch's scale: about 5-12); the block is caught by closing them around it",
     )
     p.add_argument("--gamma", type=float, default=None, help="default: 1 - 1/T")
     p.add_argument(

@@ -167,9 +167,10 @@ class PointCarry:
     within grab_radius, carried while they stay closed, and dropped when
     they open. Closed fingers stay closed under a[2] ≤ 0, so holding costs
     the actor's action penalty next to nothing; what has to be learnt is
-    the order: open, reach, close. 24 is Fetch's scale (its fingers cross
-    their 5 cm travel under |a[3]| ≈ 0.04 in one step). The observation
-    gains o.
+    the order: open, reach, close. Fetch's fingers, which also carry
+    momentum from step to step, cross their 5 cm travel in two steps under
+    a[3] = 0.1 and in three under 0.04, so about 5-12 is Fetch's scale
+    (benchmarks/NOTES.md, v31). The observation gains o.
     """
 
     goal_size = 2
