@@ -311,8 +311,9 @@ def test_epoch_picks_a_kept_checkpoint_and_an_unkept_one_fails_cleanly(run_dir, 
     first = json.loads((longer / "eval.json").read_text())
     assert (first["checkpoint_epoch"], last["checkpoint_epoch"]) == (1, 2)
     # Epoch 1 of the longer run is the fixture's run: the same policy, the same numbers.
-    assert evaluation.evaluate_policy(run_lib.load_policy(longer, 1), 20)["success"] == (
-        evaluation.evaluate_policy(run_lib.load_policy(run_dir), 20)["success"]
+    assert (
+        evaluation.evaluate_policy(run_lib.load_policy(longer, 1), 20)["success"]
+        == (evaluation.evaluate_policy(run_lib.load_policy(run_dir), 20)["success"])
     )
     code, out, err = evaluate("--run", longer, "--episodes", 20, "--epoch", 1, "--reuse")
     assert code == 0 and "epoch 1, from its eval.json" in out, err
