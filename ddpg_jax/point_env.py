@@ -242,15 +242,16 @@ class PointCarry:
         agent, block = state.data["agent"], state.data["block"]
         action = jnp.clip(action, -1.0, 1.0)
         moved = jnp.clip(agent + self.step_size * action[:2], -1.0, 1.0)
-        held = jnp.linalg.norm(block - agent) < self.grab_radius
+        in_reach = jnp.linalg.norm(block - agent) < self.grab_radius
+        held = in_reach
         data = {**state.data}
         if self.grip_threshold is not None:
-            held = held & (action[2] > self.grip_threshold)
+            held = in_reach & (action[2] > self.grip_threshold)
         if self.finger_speed is not None:
             was_open = state.data["fingers"] >= 0.5
             fingers = jnp.clip(state.data["fingers"] + self.finger_speed * action[2], 0.0, 1.0)
             closed = fingers < 0.5
-            held = closed & (state.data["held"] | (was_open & held))
+            held = closed & (state.data["held"] | (was_open & in_reach))
             data.update(fingers=fingers, held=held)
         block = jnp.where(held, block + moved - agent, block)
         data.update(agent=moved, block=block)

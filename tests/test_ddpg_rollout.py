@@ -91,9 +91,9 @@ def test_point_carry_with_fingers_catches_the_block_only_by_closing_around_it():
     assert (env.action_size, env.observation_size) == (3, 7)
     right, goal = [1.0, 0.0], [0.3, 0.4]
 
-    def at_block(fingers, held=False):  # agent at 0, block 0.05 away, fingers as given
-        state = carry_state(env, [0.0, 0.0], [0.05, 0.0], goal)
-        extra = {"fingers": jnp.asarray(fingers), "held": jnp.asarray(held)}
+    def at_block(fingers, block=(0.05, 0.0)):  # agent at 0, fingers as given, nothing held
+        state = carry_state(env, [0.0, 0.0], list(block), goal)
+        extra = {"fingers": jnp.asarray(fingers), "held": jnp.asarray(False)}
         return state.replace(data={**state.data, **extra})
 
     # Closed fingers at the block hold nothing, whatever the command.
@@ -116,8 +116,7 @@ def test_point_carry_with_fingers_catches_the_block_only_by_closing_around_it():
     state = env.step(at_block(1.0), jnp.asarray([*right, 0.0]))
     np.testing.assert_allclose(state.data["block"], [0.05, 0.0], atol=1e-7)
     # Closing away from the block catches nothing.
-    far = carry_state(env, [0.0, 0.0], [0.3, 0.0], goal)
-    far = far.replace(data={**far.data, "fingers": jnp.asarray(1.0), "held": jnp.asarray(False)})
+    far = at_block(1.0, block=(0.3, 0.0))
     np.testing.assert_allclose(env.step(far, jnp.asarray([*right, -1.0])).data["block"], [0.3, 0.0])
     state = env.reset(jax.random.PRNGKey(2))
     assert float(state.data["fingers"]) == 0.0 and state.obs["observation"].shape == (7,)
