@@ -130,14 +130,24 @@ def _read_only_manager(directory: Path):
         manager.close()
 
 
-def latest_epoch_read_only(directory: str | Path) -> int:
-    """The newest checkpoint's epoch; FileNotFoundError when there is none."""
+def kept_epochs_read_only(directory: str | Path) -> list[int]:
+    """The kept checkpoints' epochs, oldest first; FileNotFoundError when there is none."""
     directory = Path(directory).absolute()
     with _read_only_manager(directory) as manager:
-        epoch = manager.latest_step()
-    if epoch is None:
+        kept = sorted(int(step) for step in manager.all_steps())
+    if not kept:
         raise FileNotFoundError(f"no checkpoint in {directory}")
-    return int(epoch)
+    return kept
+
+
+def check_kept(directory: str | Path, epoch: int | None, kept: list[int]) -> int:
+    """``epoch`` (the newest when None) after checking it is one of ``kept``; LookupError if not."""
+    epoch = kept[-1] if epoch is None else epoch
+    if epoch not in kept:
+        raise LookupError(
+            f"no checkpoint of epoch {epoch} in {Path(directory).absolute()}; kept: {kept}"
+        )
+    return epoch
 
 
 def restore_state_read_only(
@@ -152,12 +162,10 @@ def restore_state_read_only(
     """
     directory = Path(directory).absolute()
     with _read_only_manager(directory) as manager:
-        kept = sorted(manager.all_steps())
+        kept = sorted(int(step) for step in manager.all_steps())
         if not kept:
             raise FileNotFoundError(f"no checkpoint in {directory}")
-        epoch = kept[-1] if epoch is None else epoch
-        if epoch not in kept:
-            raise LookupError(f"no checkpoint of epoch {epoch} in {directory}; kept: {kept}")
+        epoch = check_kept(directory, epoch, kept)
         items = {
             "state": ocp.args.StandardRestore(abstract_like(template.replace(replay=None))),
             "meta": ocp.args.JsonRestore(),

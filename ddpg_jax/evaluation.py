@@ -314,7 +314,7 @@ def evaluate_run(
     if reuse:  # decided from config.json and the checkpoint index: no env, no restore
         run_dir = Path(run_dir)
         config, spec = run_lib.read_run_spec(run_dir)
-        at = run_lib.latest_checkpoint_epoch(run_dir) if epoch is None else epoch
+        at = run_lib.checkpoint_epoch(run_dir, epoch)  # refuses an epoch no longer kept
         spec = run_lib.spec_trained_at(config, spec, at)  # as load_policy's
         stored = matching_record(run_dir, at, episodes, seed)
         if stored is not None:

@@ -592,7 +592,7 @@ def _checkpointed_epoch(run_dir: Path, spec: RunSpec) -> int:
     if not spec.pending_stages:
         return 0
     try:
-        return latest_checkpoint_epoch(run_dir)
+        return checkpoint_epoch(run_dir)
     except RunError:  # no checkpoint yet
         return 0
 
@@ -1328,15 +1328,21 @@ def read_run_spec(run_dir: Path) -> tuple[dict, RunSpec]:
         raise RunError(f"{path} does not describe a run: {type(e).__name__}: {e}") from None
 
 
-def latest_checkpoint_epoch(run_dir: str | Path) -> int:
-    """The epoch of a run's newest checkpoint, read without building its env."""
-    from ddpg_jax.checkpoint import latest_epoch_read_only
+def checkpoint_epoch(run_dir: str | Path, epoch: int | None = None) -> int:
+    """The newest kept checkpoint's epoch, or ``epoch`` once checked to be kept.
+
+    Read without building the run's env. RunError (one line) when there is no
+    checkpoint, or ``epoch`` is not one of those kept (the message lists them).
+    """
+    from ddpg_jax.checkpoint import check_kept, kept_epochs_read_only
 
     checkpoints = Path(run_dir) / "checkpoints"
     try:
-        return latest_epoch_read_only(checkpoints)
+        return check_kept(checkpoints, epoch, kept_epochs_read_only(checkpoints))
     except FileNotFoundError:
         raise _no_checkpoint(run_dir) from None
+    except LookupError as e:
+        raise RunError(str(e)) from None
 
 
 def _no_checkpoint(run_dir: str | Path) -> RunError:
@@ -1359,8 +1365,7 @@ def load_policy(run_dir: str | Path, epoch: int | None = None) -> PolicyCheckpoi
 
     run_dir = Path(run_dir)
     stored, spec = read_run_spec(run_dir)
-    if epoch is None:
-        epoch = latest_checkpoint_epoch(run_dir)
+    epoch = checkpoint_epoch(run_dir, epoch)
     spec = spec_trained_at(stored, spec, epoch)
     env = make_env(spec)
     _check_stored_sizes(stored, env, run_dir)

@@ -319,6 +319,10 @@ def test_epoch_picks_a_kept_checkpoint_and_an_unkept_one_fails_cleanly(run_dir, 
     assert code == 0 and "epoch 1, from its eval.json" in out, err
     _fails(["--run", longer, "--episodes", 20, "--epoch", 3], "no checkpoint of epoch 3")
     _fails(["--run", longer, "--episodes", 20, "--epoch", 3], "kept: [1, 2]")
+    # eval.json still holds epoch 1's record once that checkpoint is gone: --reuse refuses too.
+    shutil.rmtree(longer / "checkpoints" / "1")
+    _fails(["--run", longer, "--episodes", 20, "--epoch", 1, "--reuse"], "kept: [2]")
+    _fails(["--run", longer, "--episodes", 20, "--epoch", 1], "kept: [2]")
 
 
 def test_missing_and_corrupt_checkpoints_fail_cleanly(run_dir, tmp_path):
