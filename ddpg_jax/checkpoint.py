@@ -134,7 +134,11 @@ def kept_epochs_read_only(directory: str | Path) -> list[int]:
     """The kept checkpoints' epochs, oldest first; FileNotFoundError when there is none."""
     directory = Path(directory).absolute()
     with _read_only_manager(directory) as manager:
-        kept = sorted(int(step) for step in manager.all_steps())
+        return _kept(manager, directory)
+
+
+def _kept(manager, directory: Path) -> list[int]:
+    kept = sorted(int(step) for step in manager.all_steps())
     if not kept:
         raise FileNotFoundError(f"no checkpoint in {directory}")
     return kept
@@ -162,10 +166,7 @@ def restore_state_read_only(
     """
     directory = Path(directory).absolute()
     with _read_only_manager(directory) as manager:
-        kept = sorted(int(step) for step in manager.all_steps())
-        if not kept:
-            raise FileNotFoundError(f"no checkpoint in {directory}")
-        epoch = check_kept(directory, epoch, kept)
+        epoch = check_kept(directory, epoch, _kept(manager, directory))
         items = {
             "state": ocp.args.StandardRestore(abstract_like(template.replace(replay=None))),
             "meta": ocp.args.JsonRestore(),
