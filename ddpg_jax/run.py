@@ -1376,8 +1376,6 @@ def load_policy(run_dir: str | Path, epoch: int | None = None) -> PolicyCheckpoi
         state, meta, epoch = restore_state_read_only(checkpoints, shapes, epoch)
     except FileNotFoundError:
         raise _no_checkpoint(run_dir) from None
-    except LookupError as e:  # an epoch not kept
-        raise RunError(str(e)) from None
     except Exception as e:  # orbax reports corrupt files and mismatched trees in many ways
         text = str(e).strip()
         first = text.splitlines()[0] if text else type(e).__name__
