@@ -292,6 +292,25 @@ def matching_record(run_dir: str | Path, epoch: int, episodes: int, seed: int) -
     return record
 
 
+def stored_run_record(
+    run_dir: str | Path, episodes: int, *, seed: int = 0, epoch: int | None = None
+) -> dict | None:
+    """The run's eval.json, marked ``"reused": True``, when it holds this evaluation.
+
+    That is: the checkpoint epoch (``epoch``, else the last kept; an epoch no
+    longer kept is refused), the episode count and the seed. Decided from
+    config.json and the checkpoint index alone: no env is built, nothing restored.
+    """
+    run_dir = Path(run_dir)
+    config, spec = run_lib.read_run_spec(run_dir)
+    at = run_lib.checkpoint_epoch(run_dir, epoch)  # refuses an epoch no longer kept
+    spec = run_lib.spec_trained_at(config, spec, at)  # as load_policy's
+    stored = matching_record(run_dir, at, episodes, seed)
+    if stored is None:
+        return None
+    return {**stored, "run_dir": str(run_dir), **_identity(spec), "reused": True}
+
+
 def evaluate_run(
     run_dir: str | Path,
     episodes: int = DEFAULT_EPISODES,
@@ -305,21 +324,33 @@ def evaluate_run(
 ) -> dict:
     """Evaluates a run's last checkpoint; writes eval.json and eval.md into the run dir.
 
-    ``reuse``: return the run's eval.json instead, marked ``"reused": True``,
+    ``reuse``: return the run's eval.json instead (:func:`stored_run_record`)
     when it holds the same checkpoint epoch, episode count and seed.
     ``epoch``: evaluate that kept checkpoint instead of the last (the record
     says which, as ``checkpoint_epoch``).
     """
     check_counts(episodes, chunk)
-    if reuse:  # decided from config.json and the checkpoint index: no env, no restore
-        run_dir = Path(run_dir)
-        config, spec = run_lib.read_run_spec(run_dir)
-        at = run_lib.checkpoint_epoch(run_dir, epoch)  # refuses an epoch no longer kept
-        spec = run_lib.spec_trained_at(config, spec, at)  # as load_policy's
-        stored = matching_record(run_dir, at, episodes, seed)
+    if reuse:
+        stored = stored_run_record(run_dir, episodes, seed=seed, epoch=epoch)
         if stored is not None:
-            return {**stored, "run_dir": str(run_dir), **_identity(spec), "reused": True}
+            return stored
     policy = run_lib.load_policy(run_dir, epoch)
+    return evaluate_loaded_run(
+        policy, episodes, seed=seed, chunk=chunk, progress=progress, write=write
+    )
+
+
+def evaluate_loaded_run(
+    policy: run_lib.PolicyCheckpoint,
+    episodes: int = DEFAULT_EPISODES,
+    *,
+    seed: int = 0,
+    chunk: int = DEFAULT_CHUNK,
+    progress: Callable | None = None,
+    write: bool = True,
+) -> dict:
+    """evaluate_run for a policy already loaded with :func:`ddpg_jax.run.load_policy`."""
+    check_counts(episodes, chunk)
     result = evaluate_policy(policy, episodes, seed=seed, chunk=chunk, progress=progress)
     case = case_of(policy.spec)
     record = {

@@ -164,17 +164,16 @@ def evaluate_run_reference(
     check_reference_compatible(policy.spec)
     reference_result = evaluate_reference(policy, episodes, seed=seed, progress=progress)
     mjx_record, source = None, None
-    if mjx:
-        mjx_record = evaluation.evaluate_run(
-            policy.run_dir,
-            episodes,
-            seed=seed,
-            chunk=chunk,
-            progress=progress,
-            reuse=True,
-            epoch=policy.epoch,
+    if mjx:  # the stored record if it holds this evaluation, else evaluate the loaded policy
+        mjx_record = evaluation.stored_run_record(
+            policy.run_dir, episodes, seed=seed, epoch=policy.epoch
         )
-        source = "eval.json" if mjx_record.get("reused") else "evaluated"
+        source = "eval.json"
+        if mjx_record is None:
+            mjx_record = evaluation.evaluate_loaded_run(
+                policy, episodes, seed=seed, chunk=chunk, progress=progress
+            )
+            source = "evaluated"
     mjx_part = None
     if mjx_record is not None:
         keys = ("success", "failed_to_reach", "episodes", "mean_final_distance", "seed")

@@ -233,6 +233,26 @@ def test_gymnasium_backend_reuses_a_matching_mjx_evaluation(s1_run):
     assert "| s1-run | MJX | 1 | 2 | 50.000" in reference_eval.markdown_table(record)
 
 
+def test_gymnasium_backend_loads_the_policy_once_without_a_matching_record(s1_run, monkeypatch):
+    # No eval.json: the MJX side evaluates the policy the reference side loaded.
+    loads, real_load_policy = [], run_lib.load_policy
+    monkeypatch.setattr(
+        run_lib, "load_policy", lambda *a, **k: loads.append(a) or real_load_policy(*a, **k)
+    )
+    table = evaluation.outcome_table({"is_success": np.array([1.0, 1.0])}, has_obstacle=False)
+    fake = {**table, "episodes": 2, "seed": 0, "mean_final_distance": 0.01, "episodes_per_s": 1.0}
+    monkeypatch.setattr(evaluation, "evaluate_policy", lambda policy, *a, **k: fake)
+    try:
+        record = reference_eval.evaluate_run_reference(s1_run, 2, seed=0, write=False)
+        written = json.loads((s1_run / "eval.json").read_text())
+    finally:
+        (s1_run / "eval.json").unlink(missing_ok=True)
+        (s1_run / "eval.md").unlink(missing_ok=True)
+    assert len(loads) == 1
+    assert record["mjx"]["source"] == "evaluated" and record["mjx"]["success"]["count"] == 2
+    assert written["checkpoint_epoch"] == 1 and written["success"]["count"] == 2
+
+
 def test_gymnasium_backend_refuses_s2_and_5d_runs(tmp_path):
     s2 = make_fetch_run(tmp_path / "s2-run", scenario="s2")
     _fails(["--run", s2, "--backend", "gymnasium", "--episodes", 2], "S1 policies only")
