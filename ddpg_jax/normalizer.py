@@ -41,8 +41,9 @@ def update_normalizer(
 ) -> NormalizerState:
     """Adds a batch: observation (B, obs), goal (B, goal), weights (B,) or None.
 
-    Rows of weight 0 are ignored (their values must be finite: 0 · NaN is NaN);
-    a batch of total weight 0 leaves the state unchanged. ``axis_name``: a
+    Rows of weight 0 are ignored whatever they hold (a NaN there would
+    otherwise poison the sums, 0 · NaN being NaN); a batch of total weight 0
+    leaves the state unchanged. ``axis_name``: a
     mapped axis (shard_map) over which each device holds part of the batch;
     the statistics then combine all parts, as one batch would.
     """
@@ -50,6 +51,9 @@ def update_normalizer(
         "observation": jnp.clip(observation, -clip_obs, clip_obs),
         "goal": jnp.clip(goal, -clip_obs, clip_obs),
     }
+    if weights is not None:
+        keep = weights[:, None] > 0
+        batch = {k: jnp.where(keep, v, 0.0) for k, v in batch.items()}
     new_state = running_statistics.update(
         state, batch, weights=weights, std_min_value=eps, pmap_axis_name=axis_name
     )

@@ -28,11 +28,12 @@ def test_running_stats_match_numpy_and_ignore_zero_weights():
     for n in (100, 1000, 37):
         obs, goal = batches(rng, n)
         weights = (rng.uniform(size=n) < 0.8).astype(np.float32)
-        # Rows of weight 0 must not count, whatever they hold (finite).
-        state = update(state, obs, goal, weights=jnp.asarray(weights))
         keep = weights > 0
         seen_obs.append(obs[keep])
         seen_goal.append(goal[keep])
+        # Rows of weight 0 must not count, whatever they hold: NaN and inf too.
+        obs[~keep, 0], obs[~keep, 1], goal[~keep] = np.nan, np.inf, np.nan
+        state = update(state, obs, goal, weights=jnp.asarray(weights))
     obs = np.clip(np.concatenate(seen_obs), -CLIP_OBS, CLIP_OBS)
     goal = np.clip(np.concatenate(seen_goal), -CLIP_OBS, CLIP_OBS)
     np.testing.assert_allclose(state.mean["observation"], obs.mean(0), rtol=1e-4, atol=1e-4)
