@@ -43,9 +43,9 @@ def update_normalizer(
 
     Rows of weight 0 are ignored whatever they hold (a NaN there would
     otherwise poison the sums, 0 · NaN being NaN); a batch of total weight 0
-    leaves the state unchanged. ``axis_name``: a
-    mapped axis (shard_map) over which each device holds part of the batch;
-    the statistics then combine all parts, as one batch would.
+    leaves the state unchanged. ``axis_name``: a mapped axis (shard_map) over
+    which each device holds part of the batch; the statistics then combine
+    all parts, as one batch would.
     """
     batch = {
         "observation": jnp.clip(observation, -clip_obs, clip_obs),
