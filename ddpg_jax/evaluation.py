@@ -9,7 +9,8 @@ random episodes, ``chunk`` at a time. Every chunk calls one compiled function
 not depend on the chunk it falls in; the last chunk is padded with episodes
 past the end, which are dropped before counting. Outcomes are counted and the
 distances summed on the host in episode order, so the numbers do not depend
-on the chunking.
+on the chunking, up to float rounding: XLA may round a batch of another size
+differently in the last bit, which can move a borderline episode.
 
 Table I columns: success, failed to reach and collision (S2 only), which sum
 to 100 %; each with a 95 % Wilson score interval. Also the mean final
@@ -290,6 +291,17 @@ def matching_record(run_dir: str | Path, epoch: int, episodes: int, seed: int) -
     if any(record.get(k) != v for k, v in wanted.items()) or "success" not in record:
         return None
     return record
+
+
+def unstable_note(record: dict) -> str | None:
+    """A line for an evaluation in which some episodes had a physics step undone."""
+    count = int(record.get("physics_unstable") or 0)
+    if count == 0:
+        return None
+    return (
+        f"{count} of {record['episodes']} episodes had a non-finite physics step "
+        "(undone); they are counted by their final state, as every episode"
+    )
 
 
 def stored_run_record(

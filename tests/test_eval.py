@@ -217,6 +217,17 @@ def test_chunking_does_not_change_the_numbers(run_dir):
     assert other["mean_final_distance"] != one["mean_final_distance"]  # fresh episodes per seed
 
 
+def test_episodes_with_an_undone_physics_step_are_counted_and_said(run_dir):
+    policy = run_lib.load_policy(run_dir).with_env_config(unstable_prob=0.4)
+    result = evaluation.evaluate_policy(policy, 20, chunk=8)
+    assert 0 < result["physics_unstable"] <= 20 and result["episodes"] == 20
+    counted = sum(result[c]["count"] for c in ("success", "failed_to_reach"))
+    assert counted == 20  # every episode keeps its final outcome; none is dropped
+    note = evaluation.unstable_note(result)
+    assert note.startswith(f"{result['physics_unstable']} of 20 episodes had a non-finite")
+    assert evaluation.unstable_note({"episodes": 20, "physics_unstable": 0}) is None
+
+
 def test_several_runs_give_one_table(run_dir, tmp_path):
     copy = tmp_path / "copy"
     shutil.copytree(run_dir, copy)
