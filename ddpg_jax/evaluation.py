@@ -362,7 +362,6 @@ def evaluate_loaded_run(
     write: bool = True,
 ) -> dict:
     """evaluate_run for a policy already loaded with :func:`ddpg_jax.run.load_policy`."""
-    check_counts(episodes, chunk)
     result = evaluate_policy(policy, episodes, seed=seed, chunk=chunk, progress=progress)
     case = case_of(policy.spec)
     record = {
