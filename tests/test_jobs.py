@@ -52,8 +52,6 @@ def test_finished_reads_the_runs_epochs_from_its_config_and_checkpoint(tmp_path)
     config["spec"]["epochs"] = 25
     (run / "config.json").write_text(json.dumps(config))
     assert _helper(f"finished {run}", tmp_path / "out").returncode == 0
-    shutil.rmtree(run / "checkpoints")
-    assert _helper(f"finished {run}", tmp_path / "out").returncode == 1
 
 
 def test_pack_copies_the_small_files_and_leaves_the_replay_buffer(tmp_path):

@@ -80,7 +80,13 @@ def test_256_envs_reset_and_step_in_one_program_finish():
         print(float(jax.jit(f)(jax.random.PRNGKey(0)).sum()))
         """
     )
-    environ = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+    # LLVM at -O0, as the rest of the suite (conftest.py): the compile takes 52 s
+    # instead of 85 s on 2 cores, and without configure's flags the program
+    # still hangs (checked: no result in 180 s, MJX_FETCH_KEEP_XLA_FLAGS=1).
+    environ = {
+        **{k: v for k, v in os.environ.items() if k != "XLA_FLAGS"},
+        "XLA_FLAGS": "--xla_backend_optimization_level=0",
+    }
     try:
         out = subprocess.run(
             [sys.executable, "-c", code],
