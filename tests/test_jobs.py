@@ -10,6 +10,7 @@ import os
 import shutil
 import subprocess
 import sys
+import tarfile
 from pathlib import Path
 
 import pytest
@@ -54,21 +55,23 @@ def test_finished_reads_the_runs_epochs_from_its_config_and_checkpoint(tmp_path)
     assert _helper(f"finished {run}", tmp_path / "out").returncode == 0
 
 
-def test_pack_copies_the_small_files_and_leaves_the_replay_buffer(tmp_path):
+def test_pack_writes_one_file_of_the_small_files_and_checkpoints_without_the_buffer(tmp_path):
     run = tmp_path / "s2-run"
     shutil.copytree(TRAINED, run)
-    (run / "checkpoints" / "25" / "replay").mkdir()
-    (run / "checkpoints" / "25" / "replay" / "big").write_bytes(b"0" * 1024)
+    shutil.copytree(run / "checkpoints" / "25", run / "checkpoints" / "7")  # an older one
+    shutil.copytree(run / "checkpoints" / "25", run / "checkpoints" / "3")
+    for epoch in ("25", "7"):
+        (run / "checkpoints" / epoch / "replay").mkdir()
+        (run / "checkpoints" / epoch / "replay" / "big").write_bytes(b"0" * 1024)
     out = tmp_path / "out"
-    done = _helper(f"pack {run}", out)
+    done = _helper(f"pack {run} 7", out)
     assert done.returncode == 0, done.stderr
-    packed = out / "trained" / "s2-run"
-    assert sorted(p.name for p in packed.iterdir()) == [
-        "checkpoints",
-        "config.json",
-        "eval.json",
-        "metrics.csv",
-    ]
-    assert (packed / "checkpoints" / "25" / "state").is_dir()
-    assert not (packed / "checkpoints" / "25" / "replay").exists()
+    assert [p.name for p in out.iterdir()] == ["s2-run.tar.gz"]
+    with tarfile.open(out / "s2-run.tar.gz") as packed:
+        names = set(packed.getnames())
+    assert {"s2-run/config.json", "s2-run/metrics.csv", "s2-run/eval.json"} <= names
+    checkpoints = {n.split("/")[2] for n in names if n.startswith("s2-run/checkpoints/")}
+    assert checkpoints == {"25", "7"}  # the newest and the one asked for, not 3
+    assert "s2-run/checkpoints/25/state/_METADATA" in names
+    assert not [n for n in names if "/replay" in n]
     assert (run / "checkpoints" / "25" / "replay" / "big").exists()  # the run is untouched

@@ -1,5 +1,5 @@
 # Helpers for the GPU job scripts in this folder; source it from the repository root.
-# Each job writes its logs, and a copy of each run's small files, under $OUT
+# Each job writes its logs, and each run packed as one file (pack), under $OUT
 # (default runs/out); the JAX compilation cache lives in $CACHE (default runs/jax-cache).
 set -uo pipefail
 OUT=${OUT:-runs/out}
@@ -38,14 +38,28 @@ evaluate() {
   tail -n 14 "$OUT/$log.log"
 }
 
-# pack RUN_DIR: config, metrics, evaluations and checkpoints (no replay buffer) under $OUT/trained.
+# pack RUN_DIR [EPOCH ...]: $OUT/<run name>.tar.gz with the run's config, metrics and
+# evaluations and its newest checkpoint (and those of EPOCH ...), without replay buffers:
+# one file of ~4 MB a checkpoint, as what comes back from $OUT is a few files of at most
+# 16 MiB each, two folders deep.
 pack() {
-  local run=$1 dest
-  dest="$OUT/trained/$(basename "$1")"
-  mkdir -p "$dest"
-  cp "$run"/config.json "$run"/metrics.csv "$dest"/ 2>/dev/null
-  cp "$run"/eval*.json "$dest"/ 2>/dev/null
-  cp -r "$run"/checkpoints "$dest"/ 2>/dev/null
-  find "$dest"/checkpoints -mindepth 2 -maxdepth 2 -name '*replay*' -exec rm -rf {} + 2>/dev/null
-  du -sh "$dest"
+  local run=$1 name parent last members=()
+  shift
+  name=$(basename "$run")
+  parent=$(dirname "$run")
+  last=$(find "$run/checkpoints" -mindepth 1 -maxdepth 1 -name '[0-9]*' -printf '%f\n' 2>/dev/null |
+    sort -n | tail -n 1)
+  for f in "$run"/config.json "$run"/metrics.csv "$run"/eval*.json; do
+    [ -f "$f" ] && members+=("$name/$(basename "$f")")
+  done
+  for e in $last "$@"; do
+    [ -d "$run/checkpoints/$e" ] && members+=("$name/checkpoints/$e")
+  done
+  tar -czf "$OUT/$name.tar.gz" -C "$parent" --exclude="$name/checkpoints/*/replay" "${members[@]}"
+  du -h "$OUT/$name.tar.gz"
+}
+
+# bundle_logs NAME: the logs under $OUT into one $OUT/NAME.tar.gz (jobs with many logs).
+bundle_logs() {
+  (cd "$OUT" && tar -czf "$1.tar.gz" --remove-files ./*.log)
 }

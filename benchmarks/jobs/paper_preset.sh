@@ -20,3 +20,4 @@ for s in s1 s2; do
     pack "$R"
   done
 done
+bundle_logs paper-preset-logs
