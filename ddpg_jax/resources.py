@@ -42,10 +42,12 @@ def env_steps_per_epoch(spec) -> tuple[int, int]:
     return cfg.n_cycles * cfg.episodes_per_cycle * length, cfg.n_test_rollouts * length
 
 
-def estimate_cpu_seconds(spec) -> float:
-    """Wall time of a whole Fetch run on this CPU: two compiles plus the env steps."""
+def estimate_cpu_seconds(spec, epochs: int | None = None) -> float:
+    """Wall time of a Fetch run on this CPU: two compiles plus the env steps of
+    ``epochs`` epochs (default: all of the run's)."""
     train_steps, eval_steps = env_steps_per_epoch(spec)
-    return 2 * CPU_COMPILE_SECONDS + spec.epochs * (train_steps + eval_steps) / CPU_ENV_STEPS_PER_S
+    epochs = spec.epochs if epochs is None else epochs
+    return 2 * CPU_COMPILE_SECONDS + epochs * (train_steps + eval_steps) / CPU_ENV_STEPS_PER_S
 
 
 def duration(seconds: float) -> str:
@@ -85,6 +87,17 @@ def cpu_notice(spec, small=None) -> str:
             "  Pass --allow-slow-cpu to run the requested configuration on CPU anyway.",
         ]
     return "\n".join(lines)
+
+
+def cpu_resume_text(spec, epochs_left: int) -> str:
+    """What resuming a Fetch run for ``epochs_left`` more epochs costs without an accelerator."""
+    train_steps, eval_steps = env_steps_per_epoch(spec)
+    return (
+        f"No GPU/TPU found (JAX backend: cpu): the {epochs_left} epochs left of this run "
+        f"({spec.ddpg.num_envs} envs) are {epochs_left * (train_steps + eval_steps):,} env "
+        f"steps, ~{duration(estimate_cpu_seconds(spec, epochs_left))} at "
+        f"~{CPU_ENV_STEPS_PER_S:.0f} env-steps/s"
+    )
 
 
 def tree_bytes(tree) -> int:

@@ -537,12 +537,15 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
         except RunError as e:
             raise RunError(f"{run_dir} holds a run with another configuration: {e}") from None
         _check_divisible(requested, devices)
+        notices = [_curriculum_notice(requested, changes)]
+        if backend == "cpu" and requested.env == "fetch":
+            notices.insert(0, _cpu_resume_notice(requested, run_dir, allow_slow_cpu))
         return Setup(
             spec=requested,
             run_dir=run_dir,
             resume=True,
             args=args,
-            notice=_curriculum_notice(requested, changes),
+            notice="\n".join(n for n in notices if n) or None,
             devices=devices,
             changes=merge_changes(begun, changes),
             stage_changes=begun,
@@ -574,6 +577,28 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
         devices=devices,
         **control,
     )
+
+
+def _cpu_resume_notice(spec: RunSpec, run_dir: Path, allow_slow_cpu: bool) -> str | None:
+    """The no-accelerator notice of a resume; RunError when it would run for long.
+
+    A new run on CPU is shrunk to a small one; a resume cannot be (its buffer
+    and networks fix its shape), so one that would take longer than
+    SLOW_CPU_SECONDS needs --allow-slow-cpu.
+    """
+    try:
+        left = max(spec.epochs - checkpoint_epoch(run_dir), 0)
+    except RunError:  # no checkpoint: the resume itself says so
+        return None
+    if left == 0:
+        return None
+    text = resources.cpu_resume_text(spec, left)
+    if not allow_slow_cpu and resources.estimate_cpu_seconds(spec, left) > SLOW_CPU_SECONDS:
+        raise RunError(
+            f"{text}. A resume keeps the run's configuration, so it cannot shrink to a "
+            "small one: resume it on a GPU, or pass --allow-slow-cpu to resume on CPU anyway"
+        )
+    return f"{text}."
 
 
 def _curriculum_notice(spec: RunSpec, changes: dict) -> str | None:

@@ -388,6 +388,27 @@ def test_cpu_without_accelerator_runs_a_small_fetch_config_unless_allowed(tmp_pa
     )
 
 
+def test_cpu_resume_of_a_gpu_sized_run_is_refused_unless_allowed(tmp_path):
+    """A resume cannot shrink to a small run, so on CPU it says what it costs and asks."""
+    run_dir = tmp_path / "c1"
+    shutil.copytree(ROOT / "benchmarks" / "trained" / "s2-sparse-penalty1-2048envs", run_dir)
+    options = {"resume": str(run_dir), "epochs": 40, "collision_penalty": 3.0}
+    with pytest.raises(run_lib.RunError) as refused:
+        run_lib.plan_run(options, backend="cpu")
+    message = str(refused.value)
+    assert "\n" not in message and message.startswith("No GPU/TPU found")
+    assert "the 15 epochs left of this run (2048 envs)" in message and "hours" in message
+    assert "--allow-slow-cpu" in message
+
+    allowed = run_lib.plan_run({**options, "allow_slow_cpu": True}, backend="cpu")
+    assert allowed.notice.startswith("No GPU/TPU found") and allowed.spec.ddpg.num_envs == 2048
+    assert allowed.changes["collision_penalty"] == (1.0, 3.0)
+    assert run_lib.plan_run(options, backend="gpu").notice is None
+    # Nothing left to train: no cost to state, and the resume says it is done.
+    done = run_lib.plan_run({"resume": str(run_dir), "epochs": 25}, backend="cpu")
+    assert done.notice is None
+
+
 def test_critic_target_clip_follows_the_env_reward_range(tmp_path):
     def spec(**options):
         return run_lib.plan_run({**options, "run_dir": str(tmp_path / "r")}, backend="gpu").spec
