@@ -34,6 +34,7 @@ CPU_ENV_STEPS_PER_S = 400.0
 CPU_COMPILE_SECONDS = 65.0
 # Share of the free memory a run may plan to use (XLA needs room of its own).
 MEMORY_HEADROOM = 0.9
+NO_ACCELERATOR = "No GPU/TPU found (JAX backend: cpu)"
 
 
 def env_steps_per_epoch(spec) -> tuple[int, int]:
@@ -42,12 +43,16 @@ def env_steps_per_epoch(spec) -> tuple[int, int]:
     return cfg.n_cycles * cfg.episodes_per_cycle * length, cfg.n_test_rollouts * length
 
 
+def run_env_steps(spec, epochs: int | None = None) -> int:
+    """Env steps, training and test, of ``epochs`` epochs (default: all of the run's)."""
+    epochs = spec.epochs if epochs is None else epochs
+    return epochs * sum(env_steps_per_epoch(spec))
+
+
 def estimate_cpu_seconds(spec, epochs: int | None = None) -> float:
     """Wall time of a Fetch run on this CPU: two compiles plus the env steps of
     ``epochs`` epochs (default: all of the run's)."""
-    train_steps, eval_steps = env_steps_per_epoch(spec)
-    epochs = spec.epochs if epochs is None else epochs
-    return 2 * CPU_COMPILE_SECONDS + epochs * (train_steps + eval_steps) / CPU_ENV_STEPS_PER_S
+    return 2 * CPU_COMPILE_SECONDS + run_env_steps(spec, epochs) / CPU_ENV_STEPS_PER_S
 
 
 def duration(seconds: float) -> str:
@@ -60,15 +65,13 @@ def duration(seconds: float) -> str:
 
 def cpu_notice(spec, small=None) -> str:
     """The no-accelerator message; ``small``: the spec run instead, if any."""
-    train_steps, eval_steps = env_steps_per_epoch(spec)
     cfg = spec.ddpg
     lines = [
-        f"No GPU/TPU found (JAX backend: cpu). MJX on CPU runs ~{CPU_ENV_STEPS_PER_S:.0f} "
-        "env-steps/s:",
+        f"{NO_ACCELERATOR}. MJX on CPU runs ~{CPU_ENV_STEPS_PER_S:.0f} env-steps/s:",
         f"  the requested run ({spec.epochs} epochs x {cfg.n_cycles} cycles x "
         f"{cfg.episodes_per_cycle} envs x {spec.episode_length} steps, plus "
         f"{cfg.n_test_rollouts} test episodes per epoch) is "
-        f"{spec.epochs * (train_steps + eval_steps):,} env steps: "
+        f"{run_env_steps(spec):,} env steps: "
         f"~{duration(estimate_cpu_seconds(spec))}.",
     ]
     if small is not None:
@@ -91,10 +94,9 @@ def cpu_notice(spec, small=None) -> str:
 
 def cpu_resume_text(spec, epochs_left: int) -> str:
     """What resuming a Fetch run for ``epochs_left`` more epochs costs without an accelerator."""
-    train_steps, eval_steps = env_steps_per_epoch(spec)
     return (
-        f"No GPU/TPU found (JAX backend: cpu): the {epochs_left} epochs left of this run "
-        f"({spec.ddpg.num_envs} envs) are {epochs_left * (train_steps + eval_steps):,} env "
+        f"{NO_ACCELERATOR}: the {epochs_left} epochs left of this run "
+        f"({spec.ddpg.num_envs} envs) are {run_env_steps(spec, epochs_left):,} env "
         f"steps, ~{duration(estimate_cpu_seconds(spec, epochs_left))} at "
         f"~{CPU_ENV_STEPS_PER_S:.0f} env-steps/s"
     )
