@@ -60,6 +60,8 @@ def test_pack_writes_one_file_of_the_small_files_and_checkpoints_without_the_buf
     shutil.copytree(TRAINED, run)
     shutil.copytree(run / "checkpoints" / "25", run / "checkpoints" / "7")  # an older one
     shutil.copytree(run / "checkpoints" / "25", run / "checkpoints" / "3")
+    # a save cut short: the checkpointer's temporary folder of a newer epoch
+    shutil.copytree(run / "checkpoints" / "25", run / "checkpoints" / "26.orbax-checkpoint-tmp-1")
     for epoch in ("25", "7"):
         (run / "checkpoints" / epoch / "replay").mkdir()
         (run / "checkpoints" / epoch / "replay" / "big").write_bytes(b"0" * 1024)
@@ -71,7 +73,7 @@ def test_pack_writes_one_file_of_the_small_files_and_checkpoints_without_the_buf
         names = set(packed.getnames())
     assert {"s2-run/config.json", "s2-run/metrics.csv", "s2-run/eval.json"} <= names
     checkpoints = {n.split("/")[2] for n in names if n.startswith("s2-run/checkpoints/")}
-    assert checkpoints == {"25", "7"}  # the newest and the one asked for, not 3
+    assert checkpoints == {"25", "7"}  # the newest and the one asked for, not 3 nor 26's tmp
     assert "s2-run/checkpoints/25/state/_METADATA" in names
     assert not [n for n in names if "/replay" in n]
     assert (run / "checkpoints" / "25" / "replay" / "big").exists()  # the run is untouched

@@ -24,9 +24,16 @@ piece() {
 
 # finished RUN_DIR: true when the run's last piece trained its final epoch.
 finished() {
-  python3 -c "import json,sys; from ddpg_jax import run; d=sys.argv[1]; \
-spec=run.RunSpec.from_dict(json.load(open(d+'/config.json'))['spec']); \
+  python3 -c "import sys; from pathlib import Path; from ddpg_jax import run; d=Path(sys.argv[1]); \
+spec=run.RunSpec.from_dict(run.read_run_config(d)['spec']); \
 sys.exit(run.checkpoint_epoch(d) != spec.epochs)" "$1" 2>/dev/null
+}
+
+# kept RUN_DIR: the epochs of its kept checkpoints, oldest first, one a line (the
+# checkpointer's own list: a half-written checkpoint folder is not one of them).
+kept() {
+  python3 -c "import sys; from ddpg_jax.checkpoint import kept_epochs_read_only; \
+print(*kept_epochs_read_only(sys.argv[1] + '/checkpoints'), sep='\n')" "$1" 2>/dev/null
 }
 
 # evaluate RUN_DIR LOG [eval.py flags]: $EPISODES test episodes with the paper's table.
@@ -47,8 +54,7 @@ pack() {
   shift
   name=$(basename "$run")
   parent=$(dirname "$run")
-  last=$(find "$run/checkpoints" -mindepth 1 -maxdepth 1 -name '[0-9]*' -printf '%f\n' 2>/dev/null |
-    sort -n | tail -n 1)
+  last=$(kept "$run" | tail -n 1)
   for f in "$run"/config.json "$run"/metrics.csv "$run"/eval*.json; do
     [ -f "$f" ] && members+=("$name/$(basename "$f")")
   done
