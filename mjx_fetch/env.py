@@ -11,6 +11,7 @@ scenario S2 is a mocap body moved kinematically inside the step.
 from __future__ import annotations
 
 import functools
+import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -64,6 +65,21 @@ ACTION_SCALE = 0.05  # metres of mocap displacement per unit action
 GRIPPER_QUAT_DELTA = (1.0, 0.0, 1.0, 0.0)  # added to the body quat, then normalised
 SETTLE_STEPS = 10  # control steps of settling at construction, as the reference
 PARKED_OBSTACLE_Z = -1.0  # S1: the obstacle waits below the floor
+
+
+def _mjx_step(m: mjx.Model, d: mjx.Data) -> mjx.Data:
+    """``mjx.step``, without the RuntimeWarning its tracing prints on float32.
+
+    MJX's box-box collision writes ``jp.where(jp.isinf(dist), jp.finfo(float).max,
+    dist)``: float64's max cast to the float32 distance, which numpy reports as
+    "overflow encountered in cast" while the step is traced (the value becomes
+    inf, the no-contact distance it stands for). Only that message is silenced.
+    """
+    with warnings.catch_warnings():
+        warnings.filterwarnings(
+            "ignore", message="overflow encountered in cast", category=RuntimeWarning
+        )
+        return mjx.step(m, d)
 
 
 def _positions(m: mjx.Model, d: mjx.Data) -> mjx.Data:
@@ -228,7 +244,7 @@ class FetchPickAndPlace:
 
         def substep(_, carry):
             d, hit = carry
-            d = mjx.step(self.mjx_model, d)
+            d = _mjx_step(self.mjx_model, d)
             return d, jnp.maximum(hit, self._obstacle_contact(d))
 
         # The contact flag starts from a per-env value (0 * time), not a constant:

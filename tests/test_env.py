@@ -420,3 +420,20 @@ def test_importing_the_packages_prints_nothing_on_stdout():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout == ""
+
+
+def test_tracing_the_physics_warns_nothing():
+    """MJX's box-box collision casts float64's max to float32 while the step is
+    traced, and numpy warned "overflow encountered in cast" on every run's first
+    compile; the env silences that one message and nothing else."""
+    import warnings
+
+    env = FetchPickAndPlace(EnvConfig(scenario="s1"))  # its own physics, not yet traced
+    state = jax.eval_shape(env.reset, jax.ShapeDtypeStruct((2,), jnp.uint32))
+    action = jax.ShapeDtypeStruct((env.action_size,), jnp.float32)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        next_state = jax.eval_shape(env.step, state, action)
+    assert next_state.obs["observation"].shape == (25,)
+    with pytest.warns(RuntimeWarning, match="overflow encountered in cast"):
+        np.float32(np.finfo(np.float64).max)  # the cast itself still warns outside the step
