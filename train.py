@@ -397,11 +397,11 @@ def main(argv: list[str] | None = None) -> int:
         )
         return 0
     last = result.records[-1] if result.records else None
+    if last is None:  # nothing was left to train
+        print(f"done: {result.run_dir} holds epoch {result.epoch} (no epoch trained now)")
+        return 0
     summary = f"done: epoch {result.epoch} of {setup.spec.epochs} in {result.run_dir}"
-    if last is not None:
-        summary += (
-            f" (test success {last['test/is_success']:.3f}, {_si(last['env_steps'])} env steps)"
-        )
+    summary += f" (test success {last['test/is_success']:.3f}, {_si(last['env_steps'])} env steps)"
     print(summary)
     return 0
 

@@ -132,8 +132,8 @@ def evaluate_reference(
 def _check_stored_run(run_dir: Path) -> None:
     """check_reference_compatible on config.json alone (load_policy reports a bad run dir)."""
     try:
-        spec = run_lib.RunSpec.from_dict(run_lib.read_run_config(run_dir)["spec"])
-    except (RunError, KeyError, TypeError, ValueError):
+        _, spec = run_lib.read_run_spec(run_dir)
+    except RunError:
         return
     check_reference_compatible(spec)
 

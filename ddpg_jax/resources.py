@@ -63,12 +63,17 @@ def duration(seconds: float) -> str:
     return f"{seconds / 3600:,.0f} hours"
 
 
+def count(n: int, noun: str) -> str:
+    """'1 epoch', '4 epochs'."""
+    return f"{n:,} {noun}{'' if n == 1 else 's'}"
+
+
 def cpu_notice(spec, small=None) -> str:
     """The no-accelerator message; ``small``: the spec run instead, if any."""
     cfg = spec.ddpg
     lines = [
         f"{NO_ACCELERATOR}. MJX on CPU runs ~{CPU_ENV_STEPS_PER_S:.0f} env-steps/s:",
-        f"  the requested run ({spec.epochs} epochs x {cfg.n_cycles} cycles x "
+        f"  the requested run ({count(spec.epochs, 'epoch')} x {count(cfg.n_cycles, 'cycle')} x "
         f"{cfg.episodes_per_cycle} envs x {spec.episode_length} steps, plus "
         f"{cfg.n_test_rollouts} test episodes per epoch) is "
         f"{run_env_steps(spec):,} env steps: "
@@ -95,10 +100,25 @@ def cpu_notice(spec, small=None) -> str:
 def cpu_resume_text(spec, epochs_left: int) -> str:
     """What resuming a Fetch run for ``epochs_left`` more epochs costs without an accelerator."""
     return (
-        f"{NO_ACCELERATOR}: the {epochs_left} epochs left of this run "
+        f"{NO_ACCELERATOR}: the {count(epochs_left, 'epoch')} left of this run "
         f"({spec.ddpg.num_envs} envs) are {run_env_steps(spec, epochs_left):,} env "
         f"steps, ~{duration(estimate_cpu_seconds(spec, epochs_left))} at "
         f"~{CPU_ENV_STEPS_PER_S:.0f} env-steps/s"
+    )
+
+
+def cpu_eval_text(episodes: int, steps: int, runs: int, fewer: int) -> str:
+    """What evaluating ``runs`` Fetch runs on ``episodes`` episodes (``steps`` env
+    steps in all) costs without an accelerator, and what ``fewer`` episodes would."""
+
+    def cost(n):
+        return duration(runs * CPU_COMPILE_SECONDS / 2 + steps * n / episodes / CPU_ENV_STEPS_PER_S)
+
+    of_runs = f" for each of {runs} runs" if runs > 1 else ""
+    return (
+        f"{NO_ACCELERATOR}: {count(episodes, 'episode')}{of_runs} are {steps:,} env steps, "
+        f"~{cost(episodes)} at ~{CPU_ENV_STEPS_PER_S:.0f} env-steps/s; pass --episodes "
+        f"{fewer} (~{cost(fewer)}) for a smaller check, or --allow-slow-cpu to run them here"
     )
 
 

@@ -237,6 +237,8 @@ def build_spec(options: Mapping[str, Any], base: RunSpec | None = None) -> RunSp
             env_config = EnvConfig(**env_values)
         except (ValueError, TypeError) as e:
             raise _invalid(e, env_fields) from None
+        for name, why in env_config.unused_fields(env_options).items():
+            raise RunError(f"{_flag(name)} changes nothing here: {why}")
         env_dict = dataclasses.asdict(env_config)
     else:
         env_dict = {**POINT_ENV_DEFAULTS, **env_values}
@@ -520,7 +522,8 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
         if run_dir is None:
             raise RunError("--resume needs a run directory: --resume RUN_DIR")
         run_dir = Path(run_dir)
-        stored = RunSpec.from_dict(read_run_config(run_dir)["spec"])
+        read_run_config(run_dir)  # "holds no run to resume" when it has no config.json
+        _, stored = read_run_spec(run_dir)
         # A stage whose epoch the checkpoint has passed (the process stopped as it
         # began) begins now, before the options: what they change wins.
         stored, begun = spec_after(stored, _checkpointed_epoch(run_dir, stored))
@@ -567,6 +570,7 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
         )
     if run_dir.exists() and not run_dir.is_dir():
         raise RunError(f"--run-dir {run_dir} exists and is not a directory")
+    _check_creatable(run_dir, "--run-dir")
     _check_divisible(spec, devices)
     return Setup(
         spec=spec,
@@ -577,6 +581,18 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
         devices=devices,
         **control,
     )
+
+
+def _check_creatable(path: Path, flag: str) -> None:
+    """RunError unless ``path`` is a directory or its nearest existing parent is a
+    writable one (checked before the env is built; make_dir catches the rest)."""
+    parent = path.absolute()
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise RunError(f"{flag} {path}: cannot create it ({parent} is not a directory)")
+    if parent != path.absolute() and not os.access(parent, os.W_OK | os.X_OK):
+        raise RunError(f"{flag} {path}: cannot create it ({parent} is not writable)")
 
 
 def _cpu_resume_notice(spec: RunSpec, run_dir: Path, allow_slow_cpu: bool) -> str | None:
@@ -721,7 +737,7 @@ def configure_jax_cache(path: str | None) -> None:
     current = jax.config.jax_compilation_cache_dir
     if current == path:
         return
-    Path(path).mkdir(parents=True, exist_ok=True)
+    make_dir(Path(path), "--jax-cache-dir")
     jax.config.update("jax_compilation_cache_dir", path)
     # Cache every program, not only those that compiled slowly this time: whether
     # a resume finds its program must not depend on how loaded the machine was.
@@ -803,8 +819,8 @@ def eval_key(seed: int, epoch: int) -> jax.Array:
 def compile_hint(spec: RunSpec, backend: str) -> str:
     if spec.env == "point":
         return "a few seconds"
-    if backend == "cpu":
-        return f"~{2 * resources.CPU_COMPILE_SECONDS:.0f} s on CPU"
+    if backend == "cpu":  # the two programs compile in two threads (_in_daemon_threads)
+        return "1-2 min on CPU"
     return "~30-60 s"
 
 
@@ -975,8 +991,16 @@ def _per_device(env, config: DDPGConfig, devices: int) -> tuple[DDPGConfig, Trai
     return local, jax.eval_shape(init, jax.random.PRNGKey(0))
 
 
+def make_dir(path: Path, flag: str) -> None:
+    """mkdir -p, or a RunError naming the flag that gave the path."""
+    try:
+        Path(path).mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise RunError(f"{flag} {path}: cannot create it ({e.strerror or e})") from None
+
+
 def _write_new_config(setup: Setup, env) -> None:
-    setup.run_dir.mkdir(parents=True, exist_ok=True)
+    make_dir(setup.run_dir, "--run-dir")
     config = {
         "spec": setup.spec.to_dict(),
         "env_sizes": env_sizes(env),
@@ -1149,11 +1173,16 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
         )
         latest = checkpointer.latest_epoch()
         if latest is not None and latest >= spec.epochs:
+            trained = resources.count(latest, "epoch")
+            if latest > spec.epochs:
+                trained += f", more than --epochs {spec.epochs}"
             events.message(
-                f"{run_dir} already finished {latest} of {spec.epochs} epochs: "
-                "pass --epochs N to train further"
+                f"{run_dir} has trained {trained}: nothing to do; "
+                f"pass --epochs N with N > {latest} to train further"
             )
             return RunResult(run_dir=run_dir, epoch=latest)
+        if setup.resume and latest is None:
+            events.message(f"{run_dir} has no checkpoint yet: the run starts from epoch 0")
         if setup.changes:
             events.message(f"resuming with changed settings: {describe_changes(setup.changes)}")
         if latest is None:
@@ -1185,12 +1214,13 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
         tb = TensorBoardLog(run_dir / "tb", purge_step=purge_step)
         stack.callback(tb.close)
 
-        cache = f" in {setup.jax_cache_dir}" if setup.jax_cache_dir else ""
-        events.message(
-            f"compiling the training epoch and the evaluation (first time takes "
-            f"{compile_hint(spec, jax.default_backend())}; later runs load them from the JAX "
-            f"cache{cache}) ..."
-        )
+        hint = compile_hint(spec, jax.default_backend())
+        if setup.jax_cache_dir:
+            hint = f"first time takes {hint}; later runs load them from the JAX cache in "
+            hint += setup.jax_cache_dir
+        else:
+            hint = f"takes {hint}; the JAX cache is off, so every run compiles them"
+        events.message(f"compiling the training epoch and the evaluation ({hint}) ...")
         train_epoch, evaluate, compile_seconds = _timed_compile(env, cfg, ts, mesh, events)
         compiled = {"train epoch": train_epoch, "evaluation": evaluate}
         _check_compiled_memory(compiled, device_shapes[1], events)
@@ -1348,9 +1378,14 @@ def read_run_spec(run_dir: Path) -> tuple[dict, RunSpec]:
         raise RunError(f"{run_dir} holds no run (no config.json)")
     stored = read_run_config(run_dir)
     try:
-        return stored, RunSpec.from_dict(stored["spec"])
-    except (KeyError, TypeError, ValueError) as e:
+        spec = RunSpec.from_dict(stored["spec"])
+    except (KeyError, TypeError, ValueError, AttributeError) as e:
         raise RunError(f"{path} does not describe a run: {type(e).__name__}: {e}") from None
+    try:
+        build_spec({}, base=spec)  # every stored value passes the checks a new run's do
+    except RunError as e:
+        raise RunError(f"{path} holds an invalid value: {e}") from None
+    return stored, spec
 
 
 def checkpoint_epoch(run_dir: str | Path, epoch: int | None = None) -> int:

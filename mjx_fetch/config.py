@@ -9,6 +9,21 @@ SCENARIOS = ("s1", "s2")
 REWARDS = ("sparse", "dense")
 DENSE_OBSTACLE_TERMS = ("proximity", "literal")
 ACTION_MODES = ("gripper", "fingers")
+# Fields that only the obstacle (S2) or only eq. 2 (dense) reads: set for the
+# other case they would change nothing (EnvConfig.unused_fields).
+OBSTACLE_ONLY_FIELDS = (
+    "obstacle_threshold",
+    "c2",
+    "dense_obstacle_term",
+    "collision_penalty",
+    "obstacle_x_range",
+    "obstacle_y_half_span",
+    "obstacle_z_range",
+    "obstacle_speed_range",
+    "obstacle_clearance",
+    "obstacle_radius",
+)
+DENSE_ONLY_FIELDS = ("c1", "c2", "dense_obstacle_term")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -144,6 +159,16 @@ class EnvConfig:
     @property
     def has_obstacle(self) -> bool:
         return self.scenario == "s2"
+
+    def unused_fields(self, names) -> dict[str, str]:
+        """Of ``names``, those this task never reads -> why (its scenario or reward)."""
+        unused = {}
+        for name in names:
+            if name in OBSTACLE_ONLY_FIELDS and not self.has_obstacle:
+                unused[name] = f"scenario {self.scenario} has no obstacle"
+            elif name in DENSE_ONLY_FIELDS and self.reward != "dense":
+                unused[name] = f"reward {self.reward} does not read it (eq. 2 does)"
+        return unused
 
     def replace(self, **changes) -> EnvConfig:
         return dataclasses.replace(self, **changes)

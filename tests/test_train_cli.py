@@ -178,7 +178,10 @@ def test_resume_with_saved_buffer_reproduces_the_straight_run_exactly(runs):
 def test_resume_of_a_finished_run_trains_nothing(runs, jax_cache):
     before = snapshot(runs["split_dir"] / "checkpoints")
     code, out, _ = cli("--resume", runs["split_dir"], cache=jax_cache)
-    assert code == 0 and "already finished 4 of 4 epochs" in out
+    assert code == 0 and "has trained 4 epochs: nothing to do" in out
+    assert "holds epoch 4 (no epoch trained now)" in out
+    code, out, _ = cli("--resume", runs["split_dir"], "--epochs", 2, cache=jax_cache)
+    assert code == 0 and "has trained 4 epochs, more than --epochs 2: nothing to do" in out
     assert snapshot(runs["split_dir"] / "checkpoints") == before
 
 
@@ -201,6 +204,16 @@ def test_resume_of_a_finished_run_trains_nothing(runs, jax_cache):
         (["--curriculum", "1:action-cost=-1"], "the stage after epoch 1: --action-cost must be"),
         (["--action-cost", "-1"], "--action-cost must be finite and >= 0"),
         (["--env", "fetch", "--action-cost", "1"], "--action-cost applies to --env point only"),
+        # A setting the task never reads would be stored as if it mattered.
+        (["--env", "fetch", "--c1", "3"], "--c1 changes nothing here: reward sparse does not"),
+        (
+            ["--env", "fetch", "--scenario", "s1", "--collision-penalty", "1"],
+            "--collision-penalty changes nothing here: scenario s1 has no obstacle",
+        ),
+        (
+            ["--env", "fetch", "--epochs", "2", "--curriculum", "1:obstacle-clearance=0.05"],
+            "the stage after epoch 1: --obstacle-clearance changes nothing here: scenario s1",
+        ),
     ],
 )
 def test_bad_arguments_fail_with_one_line_and_create_nothing(tmp_path, jax_cache, args, message):
@@ -254,6 +267,45 @@ def test_resume_onto_an_env_of_other_sizes_fails_and_overwrites_nothing(runs, tm
     code, _, err = cli("--resume", run_dir, "--epochs", 5, cache=jax_cache)
     assert code == 2 and err.count("\n") == 1
     assert "was trained on an env of sizes" in err and "'observation_size': 3" in err
+    assert snapshot(run_dir) == before
+
+
+def test_a_run_dir_or_cache_that_cannot_be_created_fails_with_one_line(tmp_path):
+    a_file = tmp_path / "file"
+    a_file.write_text("")
+    code, _, err = cli(*POINT, "--run-dir", a_file / "run", cache=tmp_path / "cache")
+    assert code == 2 and err.count("\n") == 1, err
+    assert f"--run-dir {a_file / 'run'}: cannot create it ({a_file} is not a directory)" in err
+    code, _, err = cli(*POINT, "--run-dir", tmp_path / "run", cache=a_file / "cache")
+    assert code == 2 and err.count("\n") == 1, err
+    assert f"--jax-cache-dir {a_file / 'cache'}: cannot create it" in err
+    assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda c: {}, "does not describe a run: KeyError: 'spec'"),
+        (lambda c: [], "does not describe a run: TypeError"),
+        (lambda c: c["spec"]["ddpg"].update(num_envs="abc") or c, "does not describe a run"),
+        (
+            lambda c: c["spec"]["env_config"].update(episode_length=-1) or c,
+            "holds an invalid value: --episode-length must be a positive int",
+        ),
+        (lambda c: c["spec"].update(seed=None) or c, "does not describe a run: TypeError"),
+    ],
+)
+def test_a_corrupt_config_json_fails_with_one_line(runs, tmp_path, jax_cache, edit, message):
+    """train.py --resume and eval.py read a run's config.json the same way: a value
+    that no new run could have is reported as the file's, in one line."""
+    run_dir = tmp_path / "copy"
+    shutil.copytree(runs["split_dir"], run_dir)
+    config = json.loads((run_dir / "config.json").read_text())
+    (run_dir / "config.json").write_text(json.dumps(edit(config)))
+    before = snapshot(run_dir)
+    code, _, err = cli("--resume", run_dir, cache=jax_cache)
+    assert code == 2 and err.count("\n") == 1 and message in err, err
+    assert f"{run_dir / 'config.json'}" in err and "another configuration" not in err
     assert snapshot(run_dir) == before
 
 
@@ -503,7 +555,7 @@ def test_fetch_s2_dense_run_on_cpu_writes_logs_and_a_checkpoint(tmp_path, jax_ca
     # A changeable field passes the check; the run is done, so nothing changes.
     code, out, err = cli("--resume", run_dir, "--collision-penalty", 3, cache=jax_cache)
     assert code == 0, err
-    assert "already finished 1 of 1 epochs" in out and snapshot(run_dir) == before
+    assert "has trained 1 epoch: nothing to do" in out and snapshot(run_dir) == before
     assert "resuming with changed settings" not in out
 
 
