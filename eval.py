@@ -32,9 +32,11 @@ eval_gymnasium.json (ddpg_jax.video, ddpg_jax.reference_eval).
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+from pathlib import Path
 
-from ddpg_jax import evaluation, plots, reference_eval, video
+from ddpg_jax import evaluation, plots, reference_eval, resources, video
 from ddpg_jax import run as run_lib
 from ddpg_jax.cli import Parser, UsageError, parse_int
 
@@ -66,9 +68,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="--backend gymnasium: report the reference only")  # fmt: skip
     parser.add_argument("--video", metavar="OUT",
                         help="render episodes of the policy to this .mp4 or .gif instead of evaluating")  # fmt: skip
-    parser.add_argument("--video-episodes", type=parse_int, default=4,
-                        help="--video: episodes to render (default: %(default)s)")  # fmt: skip
-    parser.add_argument("--video-size", type=parse_size, default=(640, 480), metavar="WxH",
+    parser.add_argument("--video-episodes", type=parse_int, default=None,
+                        help=f"--video: episodes to render (default: {MODE_DEFAULTS['video_episodes']})")  # fmt: skip
+    parser.add_argument("--video-size", type=parse_size, default=None, metavar="WxH",
                         help="--video: frame size in pixels (default: 640x480)")  # fmt: skip
     parser.add_argument("--epoch", type=parse_int, default=None,
                         help="evaluate (or render) this kept checkpoint instead of the last, e.g. "
@@ -85,12 +87,64 @@ def build_parser() -> argparse.ArgumentParser:
                         help="print the paper's Table I row beside each run's")  # fmt: skip
     parser.add_argument("--plot", metavar="OUT_PNG",
                         help="plot the runs' metrics.csv curves to this PNG instead of evaluating")  # fmt: skip
-    parser.add_argument("--x", choices=tuple(plots.X_AXES), default="epoch",
-                        help="x axis of --plot (default: %(default)s)")  # fmt: skip
-    parser.add_argument("--layout", choices=plots.LAYOUTS, default="auto",
+    parser.add_argument("--x", choices=tuple(plots.X_AXES), default=None,
+                        help=f"x axis of --plot (default: {MODE_DEFAULTS['x']})")  # fmt: skip
+    parser.add_argument("--layout", choices=plots.LAYOUTS, default=None,
                         help="--plot: runs overlaid in one row, or one row each "
-                        "(auto: rows for two runs)")  # fmt: skip
+                        "(default auto: rows for two runs)")  # fmt: skip
+    parser.add_argument("--allow-slow-cpu", action="store_true",
+                        help="without a GPU/TPU, evaluate as many episodes as asked even when "
+                        "that takes over 15 minutes (by default refused with its cost)")  # fmt: skip
     return parser
+
+
+# The flags that only one job reads: given for another they would be ignored, so
+# they are refused; their defaults are filled in once that is checked.
+MODE_DEFAULTS = {"video_episodes": 4, "video_size": (640, 480), "x": "epoch", "layout": "auto"}
+MODE_FLAGS = {
+    "--video": ("video_episodes", "video_size"),
+    "--plot": ("x", "layout"),
+    "--backend gymnasium": ("no_mjx",),
+}
+
+
+def check_mode_flags(args) -> None:
+    """UsageError for a flag of a job not asked for; then the defaults, in place."""
+    if args.plot and args.video:
+        raise UsageError("--plot and --video are two jobs: run eval.py once for each")
+    active = {
+        "--video": bool(args.video),
+        "--plot": bool(args.plot),
+        "--backend gymnasium": args.backend == "gymnasium",
+    }
+    for job, names in MODE_FLAGS.items():
+        for name in names:
+            if getattr(args, name) not in (None, False) and not active[job]:
+                raise UsageError(f"--{name.replace('_', '-')} applies to {job} only")
+    for name, default in MODE_DEFAULTS.items():
+        if getattr(args, name) is None:
+            setattr(args, name, default)
+
+
+def check_cpu_cost(args, episodes: int) -> None:
+    """Without an accelerator, a RunError with the cost when the Fetch runs to be
+    evaluated (those --reuse does not serve) would take over 15 minutes."""
+    import jax
+
+    if args.allow_slow_cpu or jax.default_backend() != "cpu":
+        return
+    steps = runs = 0
+    for run_dir in args.run:
+        _, spec = run_lib.read_run_spec(Path(run_dir))
+        if spec.env != "fetch" or (
+            args.reuse
+            and evaluation.stored_run_record(run_dir, episodes, seed=args.seed, epoch=args.epoch)
+        ):
+            continue
+        steps, runs = steps + episodes * spec.episode_length, runs + 1
+    seconds = runs * resources.CPU_COMPILE_SECONDS / 2 + steps / resources.CPU_ENV_STEPS_PER_S
+    if runs and seconds > run_lib.SLOW_CPU_SECONDS:
+        raise run_lib.RunError(resources.cpu_eval_text(episodes, steps, runs, fewer=1000))
 
 
 def _progress():
@@ -151,6 +205,7 @@ def _gymnasium(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
+        check_mode_flags(args)
         if args.plot:
             out = plots.plot_runs(args.run, args.plot, x=args.x, layout=args.layout)
             print(f"wrote {out}")
@@ -163,6 +218,7 @@ def main(argv: list[str] | None = None) -> int:
             return _gymnasium(args)
         episodes = evaluation.DEFAULT_EPISODES if args.episodes is None else args.episodes
         evaluation.check_counts(episodes, args.chunk)
+        check_cpu_cost(args, episodes)
         records = []
         for run_dir in args.run:
             record = evaluation.evaluate_run(
@@ -192,4 +248,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
+    # Ctrl-C ends eval.py at once (the OS's default action for SIGINT). Python
+    # would raise KeyboardInterrupt only when the chunk the device is computing
+    # returns: 320 s after the Ctrl-C for a 2000-episode Fetch chunk on 2 CPU
+    # cores. Nothing is left half-written: eval.json and eval.md are replaced whole.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
     sys.exit(main())

@@ -12,6 +12,7 @@ import json
 import shutil
 from pathlib import Path
 
+import jax
 import numpy as np
 import pytest
 
@@ -306,6 +307,42 @@ def test_bad_counts_fail_cleanly(run_dir, args, message):
     _fails(["--run", run_dir, *args], message)
 
 
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--no-mjx"], "--no-mjx applies to --backend gymnasium only"),
+        (["--video-episodes", 2], "--video-episodes applies to --video only"),
+        (["--video-size", "64x48"], "--video-size applies to --video only"),
+        (["--x", "env_steps"], "--x applies to --plot only"),
+        (["--layout", "rows"], "--layout applies to --plot only"),
+        (["--plot", "p.png", "--video", "v.mp4"], "--plot and --video are two jobs"),
+    ],
+)
+def test_a_flag_of_another_job_is_refused_not_ignored(run_dir, args, message):
+    """--no-mjx without --backend gymnasium started the default 10^5-episode MJX
+    evaluation; --plot with --video wrote the plot and dropped the video."""
+    _fails(["--run", run_dir, *args], message)
+
+
+@pytest.mark.skipif(jax.default_backend() != "cpu", reason="the CPU cost check")
+def test_a_long_fetch_evaluation_on_cpu_is_refused_with_its_cost(tmp_path):
+    """10^5 Fetch episodes (the default) take hours on CPU; eval.py says so at once
+    and names a size that finishes, instead of running silently (nothing is built)."""
+    committed = Path(__file__).parent.parent / "benchmarks" / "trained"
+    fetch_run = tmp_path / "s1"
+    shutil.copytree(committed / "s1-sparse-2048envs", fetch_run)
+    code, out, err = evaluate("--run", fetch_run)
+    assert code == 2 and err.count("\n") == 1 and out == "", err
+    assert "No GPU/TPU found" in err and "100,000 episodes are 10,000,000 env steps" in err
+    assert "pass --episodes 1000" in err and "--allow-slow-cpu" in err
+    assert not (fetch_run / "eval.json").exists()
+    # An evaluation that --reuse serves from eval.json costs nothing: not refused.
+    stored = tmp_path / "s2"
+    shutil.copytree(committed / "s2-sparse-penalty1-2048envs", stored)
+    code, out, err = evaluate("--run", stored, "--reuse")
+    assert code == 0 and "from its eval.json" in out, err
+
+
 def test_epoch_picks_a_kept_checkpoint_and_an_unkept_one_fails_cleanly(run_dir, tmp_path):
     longer = tmp_path / "longer"
     shutil.copytree(run_dir, longer)
@@ -419,3 +456,51 @@ def test_config_digest_of_runs_from_before_the_curriculum_is_unchanged():
         assert evaluation.config_digest(spec) == stored
         scheduled = dataclasses.replace(spec, curriculum=((5, {"collision_penalty": 3.0}),))
         assert evaluation.config_digest(scheduled) != stored
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="reads /proc")
+def test_ctrl_c_ends_eval_at_once(run_dir):
+    """eval.py leaves SIGINT to the OS: Python's KeyboardInterrupt would wait for
+    the chunk in flight (320 s for 2000 Fetch episodes on 2 CPU cores)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    def catches_sigint(pid) -> bool:  # SigCgt: the signals with a handler installed
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("SigCgt:"):
+                return bool(int(line.split()[1], 16) & (1 << (signal.SIGINT - 1)))
+        raise AssertionError("no SigCgt line")
+
+    script = Path(__file__).parent.parent / "eval.py"
+    args = ["--run", run_dir, "--episodes", 10**9, "--chunk", 10**6]  # ~20 min on 2 cores
+    # Python's own SIGINT handler first, whatever this process passes on (no preexec_fn:
+    # forking a threaded process can deadlock).
+    launch = (
+        "import runpy, signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+        "sys.argv = sys.argv[1:]; runpy.run_path(sys.argv[0], run_name='__main__')"
+    )
+    process = subprocess.Popen(
+        [sys.executable, "-c", launch, script, *map(str, args)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        deadline, seen_python_handler = time.monotonic() + 120, False
+        while time.monotonic() < deadline and process.poll() is None:
+            caught = catches_sigint(process.pid)
+            seen_python_handler |= caught
+            if seen_python_handler and not caught:
+                break  # eval.py's main has handed SIGINT back to the OS
+            time.sleep(0.01)
+        assert process.poll() is None, process.communicate()
+        time.sleep(3)  # into the evaluation
+        process.send_signal(signal.SIGINT)
+        process.wait(timeout=10)
+    finally:
+        process.kill()
+    assert process.returncode == -signal.SIGINT, process.communicate()
+    assert (
+        not (run_dir / "eval.json").exists()
+        or "1000000000" not in (run_dir / "eval.json").read_text()
+    )
