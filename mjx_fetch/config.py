@@ -161,9 +161,11 @@ class EnvConfig:
         return self.scenario == "s2"
 
     def unused_fields(self, names) -> dict[str, str]:
-        """Of ``names``, those this task never reads -> why (its scenario or reward)."""
+        """Of ``names``, those this task never reads and that are set off their
+        default -> why (its scenario or reward)."""
+        defaults = {f.name: f.default for f in dataclasses.fields(self)}
         unused = {}
-        for name in names:
+        for name in (n for n in names if getattr(self, n) != defaults[n]):
             if name in OBSTACLE_ONLY_FIELDS and not self.has_obstacle:
                 unused[name] = f"scenario {self.scenario} has no obstacle"
             elif name in DENSE_ONLY_FIELDS and self.reward != "dense":

@@ -437,3 +437,12 @@ def test_tracing_the_physics_warns_nothing():
     assert next_state.obs["observation"].shape == (25,)
     with pytest.warns(RuntimeWarning, match="overflow encountered in cast"):
         np.float32(np.finfo(np.float64).max)  # the cast itself still warns outside the step
+
+
+def test_unused_fields_are_those_the_task_never_reads_set_off_their_default():
+    s1_sparse = EnvConfig(scenario="s1", collision_penalty=1.0, c1=2.0, obstacle_clearance=0.03)
+    unused = s1_sparse.unused_fields(["collision_penalty", "c1", "obstacle_clearance", "c3"])
+    assert sorted(unused) == ["c1", "collision_penalty"]  # clearance: its default; c3 is read
+    assert "no obstacle" in unused["collision_penalty"] and "eq. 2" in unused["c1"]
+    s2_dense = EnvConfig(scenario="s2", reward="dense", collision_penalty=1.0, c1=2.0)
+    assert s2_dense.unused_fields(["collision_penalty", "c1", "c2"]) == {}
