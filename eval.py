@@ -142,8 +142,7 @@ def check_cpu_cost(args, episodes: int) -> None:
         ):
             continue
         steps, runs = steps + episodes * spec.episode_length, runs + 1
-    seconds = runs * resources.CPU_COMPILE_SECONDS / 2 + steps / resources.CPU_ENV_STEPS_PER_S
-    if runs and seconds > run_lib.SLOW_CPU_SECONDS:
+    if runs and resources.estimate_cpu_eval_seconds(runs, steps) > run_lib.SLOW_CPU_SECONDS:
         raise run_lib.RunError(resources.cpu_eval_text(episodes, steps, runs, fewer=1000))
 
 

@@ -107,12 +107,18 @@ def cpu_resume_text(spec, epochs_left: int) -> str:
     )
 
 
+def estimate_cpu_eval_seconds(runs: int, steps: int) -> float:
+    """Wall time on this CPU of evaluating ``runs`` Fetch runs, ``steps`` env steps in
+    all: one compile a run (the evaluation alone, about half a run's two) and the steps."""
+    return runs * CPU_COMPILE_SECONDS / 2 + steps / CPU_ENV_STEPS_PER_S
+
+
 def cpu_eval_text(episodes: int, steps: int, runs: int, fewer: int) -> str:
     """What evaluating ``runs`` Fetch runs on ``episodes`` episodes (``steps`` env
     steps in all) costs without an accelerator, and what ``fewer`` episodes would."""
 
     def cost(n):
-        return duration(runs * CPU_COMPILE_SECONDS / 2 + steps * n / episodes / CPU_ENV_STEPS_PER_S)
+        return duration(estimate_cpu_eval_seconds(runs, steps * n // episodes))
 
     of_runs = f" for each of {runs} runs" if runs > 1 else ""
     return (

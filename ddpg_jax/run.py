@@ -237,7 +237,8 @@ def build_spec(options: Mapping[str, Any], base: RunSpec | None = None) -> RunSp
             env_config = EnvConfig(**env_values)
         except (ValueError, TypeError) as e:
             raise _invalid(e, env_fields) from None
-        for name, why in env_config.unused_fields(env_options).items():
+        if unused := env_config.unused_fields(env_options):
+            name, why = next(iter(unused.items()))
             raise RunError(f"{_flag(name)} changes nothing here: {why}")
         env_dict = dataclasses.asdict(env_config)
     else:

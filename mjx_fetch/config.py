@@ -164,8 +164,13 @@ class EnvConfig:
         """Of ``names``, those this task never reads and that are set off their
         default -> why (its scenario or reward)."""
         defaults = {f.name: f.default for f in dataclasses.fields(self)}
+
+        def off_default(name):  # a range given as a list is the tuple it stands for
+            value = getattr(self, name)
+            return (tuple(value) if isinstance(value, list) else value) != defaults[name]
+
         unused = {}
-        for name in (n for n in names if getattr(self, n) != defaults[n]):
+        for name in filter(off_default, names):
             if name in OBSTACLE_ONLY_FIELDS and not self.has_obstacle:
                 unused[name] = f"scenario {self.scenario} has no obstacle"
             elif name in DENSE_ONLY_FIELDS and self.reward != "dense":
