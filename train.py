@@ -396,13 +396,14 @@ def main(argv: list[str] | None = None) -> int:
             f"(checkpoint saved); continue with: python train.py --resume {result.run_dir}"
         )
         return 0
-    last = result.records[-1] if result.records else None
-    if last is None:  # nothing was left to train
+    if not result.records:  # nothing was left to train
         print(f"done: {result.run_dir} holds epoch {result.epoch} (no epoch trained now)")
         return 0
-    summary = f"done: epoch {result.epoch} of {setup.spec.epochs} in {result.run_dir}"
-    summary += f" (test success {last['test/is_success']:.3f}, {_si(last['env_steps'])} env steps)"
-    print(summary)
+    last = result.records[-1]
+    print(
+        f"done: epoch {result.epoch} of {setup.spec.epochs} in {result.run_dir} (test success "
+        f"{last['test/is_success']:.3f}, {_si(last['env_steps'])} env steps)"
+    )
     return 0
 
 

@@ -523,8 +523,7 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
         if run_dir is None:
             raise RunError("--resume needs a run directory: --resume RUN_DIR")
         run_dir = Path(run_dir)
-        read_run_config(run_dir)  # "holds no run to resume" when it has no config.json
-        _, stored = read_run_spec(run_dir)
+        stored = spec_from_config(read_run_config(run_dir), run_dir / "config.json")
         # A stage whose epoch the checkpoint has passed (the process stopped as it
         # began) begins now, before the options: what they change wins.
         stored, begun = spec_after(stored, _checkpointed_epoch(run_dir, stored))
@@ -1378,15 +1377,21 @@ def read_run_spec(run_dir: Path) -> tuple[dict, RunSpec]:
     if not path.is_file():
         raise RunError(f"{run_dir} holds no run (no config.json)")
     stored = read_run_config(run_dir)
+    return stored, spec_from_config(stored, path)
+
+
+def spec_from_config(stored, path: Path) -> RunSpec:
+    """The RunSpec of config.json's dict ``stored`` (read from ``path``), each value
+    checked as a new run's; RunError (one line) naming the file otherwise."""
     try:
         spec = RunSpec.from_dict(stored["spec"])
     except (KeyError, TypeError, ValueError, AttributeError) as e:
         raise RunError(f"{path} does not describe a run: {type(e).__name__}: {e}") from None
     try:
-        build_spec({}, base=spec)  # every stored value passes the checks a new run's do
+        build_spec({}, base=spec)
     except RunError as e:
         raise RunError(f"{path} holds an invalid value: {e}") from None
-    return stored, spec
+    return spec
 
 
 def checkpoint_epoch(run_dir: str | Path, epoch: int | None = None) -> int:

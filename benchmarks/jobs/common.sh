@@ -25,8 +25,7 @@ piece() {
 # finished RUN_DIR: true when the run's last piece trained its final epoch.
 finished() {
   python3 -c "import sys; from pathlib import Path; from ddpg_jax import run; d=Path(sys.argv[1]); \
-spec=run.RunSpec.from_dict(run.read_run_config(d)['spec']); \
-sys.exit(run.checkpoint_epoch(d) != spec.epochs)" "$1" 2>/dev/null
+sys.exit(run.checkpoint_epoch(d) != run.read_run_spec(d)[1].epochs)" "$1" 2>/dev/null
 }
 
 # kept RUN_DIR: the epochs of its kept checkpoints, oldest first, one a line (the
