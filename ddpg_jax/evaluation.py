@@ -254,6 +254,17 @@ def case_of(spec: run_lib.RunSpec) -> tuple[str, str] | None:
     return spec.env_config["scenario"], spec.env_config["reward"]
 
 
+# What a run adds to the paper's S2 task; the case column names them when set.
+SHAPING_FIELDS = ("collision_penalty", "obstacle_clearance")
+
+
+def shaping_of(spec: run_lib.RunSpec) -> dict:
+    """The S2 run's collision penalty and spawn clearance; {} for other runs."""
+    if not spec.has_obstacle:
+        return {}
+    return {name: spec.env_config[name] for name in SHAPING_FIELDS}
+
+
 def paper_row(case: tuple[str, str] | None) -> dict | None:
     if case not in PAPER_TABLE:
         return None
@@ -370,6 +381,7 @@ def evaluate_loaded_run(
         "env": policy.spec.env,
         "scenario": case[0] if case else None,
         "reward": case[1] if case else None,
+        **shaping_of(policy.spec),
         "checkpoint_epoch": policy.epoch,
         "env_steps": policy.meta.get("env_steps"),
         **_identity(policy.spec),
@@ -477,7 +489,15 @@ def seed_summaries(records: Sequence[dict]) -> list[dict]:
 
 
 def _case_text(record: dict) -> str:
-    return f"{record['scenario']} {record['reward']}" if record["scenario"] else record["env"]
+    """ "s2 sparse", with the S2 shaping the record holds: "s2 sparse, C=3, clearance 0.03 m"."""
+    if not record["scenario"]:
+        return record["env"]
+    parts = [f"{record['scenario']} {record['reward']}"]
+    if record.get("collision_penalty"):
+        parts.append(f"C={record['collision_penalty']:g}")
+    if record.get("obstacle_clearance") is not None:
+        parts.append(f"clearance {record['obstacle_clearance']:g} m")
+    return ", ".join(parts)
 
 
 def _summary_cell(column: dict | None) -> str:

@@ -697,13 +697,16 @@ class GracefulStop:
 
     The handlers then go back to the default action, so a second signal ends
     the process at once (orbax's atomic saves keep the previous checkpoints).
-    Installs handlers only in the main thread.
+    ``saved_epoch`` (the loop keeps it current) is the checkpoint a resume
+    would then start from; the message names it. Installs handlers only in
+    the main thread.
     """
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
-    def __init__(self):
+    def __init__(self, saved_epoch: int = 0):
         self.signum: int | None = None
+        self.saved_epoch = saved_epoch
         self._previous: dict = {}
 
     def __enter__(self) -> GracefulStop:
@@ -715,9 +718,13 @@ class GracefulStop:
         self.signum = signum
         for s in self.SIGNALS:
             signal.signal(s, signal.SIG_DFL)
+        if self.saved_epoch:
+            fallback = f"a resume then starts from epoch {self.saved_epoch}, the last checkpoint"
+        else:
+            fallback = "no checkpoint is written yet"
         sys.stderr.write(
             f"\n{signal.Signals(signum).name}: stopping after the current epoch and its "
-            "checkpoint (send it again to abort at once)\n"
+            f"checkpoint (send it again to abort at once: {fallback})\n"
         )
         sys.stderr.flush()
 
@@ -1228,7 +1235,7 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
         train_steps, _ = resources.env_steps_per_epoch(spec)
         result = RunResult(run_dir=run_dir, epoch=first_epoch)
         events.start(first_epoch, spec.epochs)
-        stop = stack.enter_context(GracefulStop())
+        stop = stack.enter_context(GracefulStop(saved_epoch=first_epoch))
         ahead = _StageAhead.start(spec, ts, mesh)
         stack.push(_finish_stage_compile(lambda: ahead, events))
         for epoch in range(first_epoch + 1, spec.epochs + 1):
@@ -1279,6 +1286,7 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
             last = stop.requested or time_up or epoch == spec.epochs
             with_buffer = spec.save_buffer or (setup.save_buffer_at_stop and last)
             checkpointer.save(epoch, ts, meta, save_buffer=with_buffer)
+            stop.saved_epoch = epoch
             csv_log.append(record)
             tb.write(record)
             result.records.append(record)

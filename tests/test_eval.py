@@ -141,6 +141,18 @@ def test_paper_rows_match_each_case():
     assert "50.000 [40.383, 59.617]" in table
 
 
+def test_the_case_column_names_the_s2_shaping_a_run_adds_to_the_paper():
+    s2 = run_lib.build_spec({"scenario": "s2", "collision_penalty": 3.0})
+    assert evaluation.shaping_of(s2) == {"collision_penalty": 3.0, "obstacle_clearance": 0.03}
+    assert evaluation.shaping_of(run_lib.build_spec({"scenario": "s1"})) == {}
+    record = _record("c3", 0, 90, collision=2) | evaluation.shaping_of(s2)
+    assert "| c3 | s2 sparse, C=3, clearance 0.03 m | 5 |" in evaluation.markdown_table([record])
+    record |= {"collision_penalty": 0.0, "obstacle_clearance": 0.0}
+    assert "| c3 | s2 sparse, clearance 0 m | 5 |" in evaluation.markdown_table([record])
+    older = _record("old", 0, 90, collision=2)  # an eval.json from before the fields
+    assert "| old | s2 sparse | 5 |" in evaluation.markdown_table([older])
+
+
 def _record(run, seed, success, digest="abc", collision=None, episodes=100):
     fail = 100 - success - (collision or 0)
     return {

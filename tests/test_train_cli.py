@@ -369,12 +369,31 @@ def test_sigint_ends_after_the_epoch_with_a_checkpoint_that_resume_picks_up(tmp_
     epochs = checkpoint_epochs(run_dir)
     rows = read_metrics_csv(run_dir / "metrics.csv")
     assert epochs and epochs[-1] == len(rows) == int(rows[-1]["epoch"])
+    # The message names the checkpoint a second Ctrl-C would leave (epoch 1 was
+    # printed, so saved, before the signal; the one in flight ends the run).
+    named = int(err.split("a resume then starts from epoch ")[1].split(",")[0])
+    assert 1 <= named <= epochs[-1] and epochs[-1] - named <= 1, err
 
     done = epochs[-1]
     code, out, err = cli("--resume", run_dir, "--epochs", done + 1, cache=jax_cache)
     assert code == 0, err
     assert f"restoring epoch {done}" in out and "holds no replay buffer" in out
     assert [int(r["epoch"]) for r in read_metrics_csv(run_dir / "metrics.csv")][-1] == done + 1
+
+
+def test_the_first_signal_names_the_checkpoint_a_second_one_would_leave(capsys):
+    previous = signal.getsignal(signal.SIGINT)
+    with run_lib.GracefulStop() as stop:
+        signal.raise_signal(signal.SIGINT)
+        assert stop.requested and signal.getsignal(signal.SIGINT) is signal.SIG_DFL
+    assert "abort at once: no checkpoint is written yet" in capsys.readouterr().err
+    assert signal.getsignal(signal.SIGINT) is previous
+    with run_lib.GracefulStop(saved_epoch=3) as stop:
+        stop.saved_epoch = 7  # the loop's save after epoch 7
+        signal.raise_signal(signal.SIGTERM)
+        assert stop.signum == signal.SIGTERM
+    err = capsys.readouterr().err
+    assert "SIGTERM: stopping" in err and "starts from epoch 7, the last checkpoint" in err
 
 
 def test_every_ddpg_config_field_has_a_documented_flag():
