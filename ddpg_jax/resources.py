@@ -68,8 +68,9 @@ def count(n: int, noun: str) -> str:
     return f"{n:,} {noun}{'' if n == 1 else 's'}"
 
 
-def cpu_notice(spec, small=None) -> str:
-    """The no-accelerator message; ``small``: the spec run instead, if any."""
+def cpu_notice(spec, small=None, replaced=()) -> str:
+    """The no-accelerator message; ``small``: the spec run instead, if any;
+    ``replaced``: the flags given that it replaces, as "--num-envs 256"."""
     cfg = spec.ddpg
     lines = [
         f"{NO_ACCELERATOR}. MJX on CPU runs ~{CPU_ENV_STEPS_PER_S:.0f} env-steps/s:",
@@ -91,7 +92,8 @@ def cpu_notice(spec, small=None) -> str:
                 f" Its one epoch begins no --curriculum stage ({len(spec.curriculum)} requested)."
                 if spec.curriculum
                 else ""
-            ),
+            )
+            + (f" It replaces the {', '.join(replaced)} given." if replaced else ""),
             "  Pass --allow-slow-cpu to run the requested configuration on CPU anyway.",
         ]
     return "\n".join(lines)

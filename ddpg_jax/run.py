@@ -422,6 +422,19 @@ def small_cpu_spec(spec: RunSpec) -> RunSpec:
     )
 
 
+def _shrunk_flags(options: Mapping[str, Any], small: RunSpec | None) -> list[str]:
+    """The flags given (as "--num-envs 256") whose value the small CPU spec replaces."""
+    if small is None:
+        return []
+    shrunk = {**small.env_config, **dataclasses.asdict(small.ddpg), "epochs": small.epochs}
+    names = (*SMALL_CPU_ENV, *SMALL_CPU_DDPG, "buffer_size", "epochs")
+    return [
+        f"{_flag(name)} {options[name]}"
+        for name in names
+        if name in options and options[name] != shrunk[name]
+    ]
+
+
 # ------------------------------------------------------------ planning
 
 
@@ -561,7 +574,7 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
     if backend == "cpu" and spec.env == "fetch":
         replace = not allow_slow_cpu and resources.estimate_cpu_seconds(spec) > SLOW_CPU_SECONDS
         small = small_cpu_spec(spec) if replace else None
-        notice = resources.cpu_notice(spec, small)
+        notice = resources.cpu_notice(spec, small, _shrunk_flags(options, small))
         spec = small or spec
     run_dir = Path(run_dir) if run_dir is not None else default_run_dir(spec)
     if holds_run(run_dir):

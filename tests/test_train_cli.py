@@ -457,6 +457,10 @@ def test_cpu_without_accelerator_runs_a_small_fetch_config_unless_allowed(tmp_pa
     assert staged.spec.curriculum == () and "begins no --curriculum stage (1 requested)" in (
         staged.notice
     )
+    assert "It replaces" not in setup.notice  # no size flag given
+    sized = {**options, "num_envs": 256, "epochs": 50, "batch_size": 32, "seed": 3}
+    notice = run_lib.plan_run(sized, backend="cpu").notice
+    assert "It replaces the --num-envs 256, --epochs 50 given." in notice  # batch 32 is kept
 
 
 def test_cpu_resume_of_a_gpu_sized_run_is_refused_unless_allowed(tmp_path):
