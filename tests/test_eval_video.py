@@ -13,6 +13,7 @@ import contextlib
 import importlib.util
 import io
 import json
+import warnings
 from pathlib import Path
 
 import imageio.v3 as iio
@@ -119,8 +120,15 @@ def fetch_model():
     return FetchPickAndPlace(EnvConfig(scenario="s2", episode_length=T)).mj_model
 
 
+def read_frames(path: Path) -> list[np.ndarray]:
+    with warnings.catch_warnings():
+        # imageio's mp4 reader forks ffmpeg, which JAX warns about (the child execs at once).
+        warnings.filterwarnings("ignore", "os.fork", RuntimeWarning)
+        return list(iio.imiter(path))
+
+
 def count_frames(path: Path) -> int:
-    return sum(1 for _ in iio.imiter(path))
+    return len(read_frames(path))
 
 
 # ------------------------------------------------------------ rendering
@@ -143,7 +151,7 @@ def test_host_trajectory_renders_to_mp4_and_gif(fetch_model, tmp_path):
         path = tmp_path / f"host{suffix}"
         assert video.write_video(path, iter(frames), fps=25.0) == 6
         assert count_frames(path) == 6
-        back = next(iter(iio.imiter(path)))
+        back = read_frames(path)[0]
         assert back.shape[:2] == (height, width)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["host.gif", "host.mp4"]  # no temp files
 
