@@ -489,7 +489,7 @@ def seed_summaries(records: Sequence[dict]) -> list[dict]:
 
 
 def _case_text(record: dict) -> str:
-    """ "s2 sparse", with the S2 shaping the record holds: "s2 sparse, C=3, clearance 0.03 m"."""
+    """The case, with the S2 shaping the record holds: "s2 sparse, C=3, clearance 0.03 m"."""
     if not record["scenario"]:
         return record["env"]
     parts = [f"{record['scenario']} {record['reward']}"]
