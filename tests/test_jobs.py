@@ -77,3 +77,13 @@ def test_pack_writes_one_file_of_the_small_files_and_checkpoints_without_the_buf
     assert "s2-run/checkpoints/25/state/_METADATA" in names
     assert not [n for n in names if "/replay" in n]
     assert (run / "checkpoints" / "25" / "replay" / "big").exists()  # the run is untouched
+
+
+def test_then_profile_runs_the_job_and_profiles_only_in_the_time_left(tmp_path):
+    job = tmp_path / "job.sh"
+    job.write_text('echo "the job ran"; exit 3\n')
+    done = _helper(f"BUDGET=0 bash benchmarks/jobs/then_profile.sh {job}", tmp_path / "out")
+    assert done.returncode == 3, done.stderr  # the job's exit status
+    assert "the job ran" in done.stdout and "of BUDGET=0: no profile" in done.stdout
+    missing = _helper("bash benchmarks/jobs/then_profile.sh nothing.sh", tmp_path / "out")
+    assert missing.returncode == 2 and "usage: then_profile.sh JOB_SCRIPT" in missing.stderr
