@@ -20,12 +20,13 @@ JOBS = ROOT / "benchmarks" / "jobs"
 TRAINED = ROOT / "benchmarks" / "trained" / "s2-sparse-penalty1-2048envs"
 
 
-def _helper(call: str, out: Path) -> subprocess.CompletedProcess:
-    """Run ``call`` after sourcing common.sh, with this Python first on PATH."""
+def _helper(call: str, out: Path, bin_dir: Path | None = None) -> subprocess.CompletedProcess:
+    """Run ``call`` after sourcing common.sh, with ``bin_dir`` (default: this
+    Python's) first on PATH."""
     env = {
         **os.environ,
         "OUT": str(out),
-        "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}",
+        "PATH": f"{bin_dir or Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}",
         "PYTHONPATH": str(ROOT),
     }
     return subprocess.run(
@@ -87,3 +88,25 @@ def test_then_profile_runs_the_job_and_profiles_only_in_the_time_left(tmp_path):
     assert "the job ran" in done.stdout and "of BUDGET=0: no profile" in done.stdout
     missing = _helper("bash benchmarks/jobs/then_profile.sh nothing.sh", tmp_path / "out")
     assert missing.returncode == 2 and "usage: then_profile.sh JOB_SCRIPT" in missing.stderr
+
+
+def test_piece_resumes_with_the_jobs_keep_checkpoints_and_not_its_other_flags(tmp_path):
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    (fake / "python3").write_text('#!/bin/bash\necho "python3 $*"\n')
+    (fake / "python3").chmod(0o755)
+    run, out = tmp_path / "run", tmp_path / "out"
+    call = f"piece {run} log 60 --scenario s1 --keep-checkpoints 30"
+    fresh = _helper(call, out, fake)
+    assert fresh.returncode == 0, fresh.stderr
+    assert f"train.py --run-dir {run} --scenario s1 --keep-checkpoints 30 --time-limit 60" in (
+        fresh.stdout
+    )
+    (run / "checkpoints").mkdir(parents=True)
+    resumed = _helper(call, out, fake).stdout.strip().splitlines()[-1]
+    assert resumed.startswith(
+        f"python3 train.py --resume {run} --keep-checkpoints 30 --time-limit 60"
+    )
+    assert "--scenario" not in resumed
+    plain = _helper(f"piece {run} log 60 --scenario s1", out, fake).stdout.strip().splitlines()
+    assert plain[-1].startswith(f"python3 train.py --resume {run} --time-limit 60"), plain

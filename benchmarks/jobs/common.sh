@@ -13,8 +13,13 @@ mkdir -p "$OUT" runs
 piece() {
   local run=$1 log=$2 seconds=$3
   shift 3
-  local how=(--run-dir "$run" "$@")
-  [ -d "$run/checkpoints" ] && how=(--resume "$run")
+  local how=(--run-dir "$run" "$@") keep=() args=("$@") i
+  # A resume trains on the stored configuration, not on ARGS; --keep-checkpoints
+  # is not stored, so it is passed again (else the resume keeps 3).
+  for i in "${!args[@]}"; do
+    [ "${args[$i]}" = --keep-checkpoints ] && keep=(--keep-checkpoints "${args[$((i + 1))]}")
+  done
+  [ -d "$run/checkpoints" ] && how=(--resume "$run" "${keep[@]}")
   python3 train.py "${how[@]}" --time-limit "$seconds" --save-buffer-at-stop \
     --jax-cache-dir "$CACHE" >>"$OUT/$log.log" 2>&1
   local rc=$?
