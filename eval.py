@@ -7,10 +7,11 @@
     python eval.py --run RUN_DIR --video out.mp4 --video-episodes 4
     python eval.py --run S1_RUN_DIR --backend gymnasium --episodes 300
 
-Evaluation loads each run's last checkpoint (read-only), rebuilds the env from
-its config.json and runs the deterministic policy on --episodes fresh
-episodes, --chunk at a time (one compiled vmapped unroll per chunk; the chunk
-bounds device memory and does not change the numbers). It prints one Table I
+Evaluation loads each run's last checkpoint (or --epoch's; read-only), rebuilds
+the env from its config.json and runs the deterministic policy on --episodes
+fresh episodes, --chunk at a time (one compiled vmapped unroll per chunk; the
+chunk bounds device memory and changes no episode's key, though XLA may round
+a batch of another size in the last bit). It prints one Table I
 row per run (success, failed to reach, collision with 95% Wilson intervals,
 mean final distance, episodes/s) and writes eval.json and eval.md into each
 run directory. Runs that differ only in their training seed get one more

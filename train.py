@@ -213,8 +213,10 @@ def build_parser() -> argparse.ArgumentParser:
         const=True,
         metavar="RUN_DIR",
         help="continue the run in RUN_DIR (or --run-dir) from its last checkpoint; "
-        "--epochs sets the new total; --collision-penalty and --obstacle-clearance may "
-        "change (a curriculum; --env point: --action-cost), nothing else",
+        "--epochs sets the new total; besides housekeeping (--time-limit, --save-buffer, "
+        "--save-buffer-at-stop, --keep-checkpoints, --jax-cache-dir, --devices), only "
+        "--collision-penalty and --obstacle-clearance may change (a curriculum; --env "
+        "point: --action-cost)",
     )
     run.add_argument(
         "--curriculum",

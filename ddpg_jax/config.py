@@ -73,7 +73,7 @@ class DDPGConfig:
     clip_target: bool = True
     # Bounds of one step's reward, for clip_target; None leaves that side open.
     # train.py sets them from the env (mjx_fetch.rewards.reward_range: sparse S2
-    # rewards reach −2 per step).
+    # rewards reach −2 − collision_penalty per step, −3 in the default preset).
     reward_min: float | None = -1.0
     reward_max: float | None = 0.0
     # Weight of mean(μ(s)²) in the actor loss.

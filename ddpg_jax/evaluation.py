@@ -1,6 +1,6 @@
 """Batch evaluation of a trained run: the paper's Table I from many fresh episodes.
 
-:func:`evaluate_run` loads a run's last checkpoint (read-only, through
+:func:`evaluate_run` loads a run's last checkpoint, or a kept ``epoch`` (read-only, through
 :func:`ddpg_jax.run.load_policy`), rebuilds its env from ``config.json`` and
 runs the deterministic policy (no exploration noise) on ``episodes`` fresh
 random episodes, ``chunk`` at a time. Every chunk calls one compiled function

@@ -27,7 +27,7 @@ from ddpg_jax import replay as replay_lib
 from ddpg_jax.config import DDPGConfig
 
 # MJX on a 2-core CPU, measured here for the Fetch scene with XLA's CPU
-# fusion emitters off (mjx_fetch/xla_cpu.py; with them on it was ~5):
+# fusion emitters off (mjx_fetch/xla_cpu.py; with them on it was 3.1 at 4 envs):
 # ~400 env steps per second; the epoch and the evaluation of S2 compile in
 # 132 s together (2026-12-16, one tiny run of train.py, the two in parallel).
 CPU_ENV_STEPS_PER_S = 400.0
@@ -111,7 +111,8 @@ def cpu_resume_text(spec, epochs_left: int) -> str:
 
 def estimate_cpu_eval_seconds(runs: int, steps: int) -> float:
     """Wall time on this CPU of evaluating ``runs`` Fetch runs, ``steps`` env steps in
-    all: one compile a run (the evaluation alone, about half a run's two) and the steps."""
+    all: one compile a run, charged at half of CPU_COMPILE_SECONDS since only the
+    evaluation's program is compiled (a guess, not measured), and the steps."""
     return runs * CPU_COMPILE_SECONDS / 2 + steps / CPU_ENV_STEPS_PER_S
 
 

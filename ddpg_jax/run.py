@@ -1337,7 +1337,8 @@ def _finish_stage_compile(ahead, events: Events):
 
 @dataclasses.dataclass(frozen=True)
 class PolicyCheckpoint:
-    """What evaluating a run needs: its spec, the env, the last checkpoint's policy."""
+    """What evaluating a run needs: its spec, the env, and the policy of one kept
+    checkpoint (the last unless load_policy is given an epoch)."""
 
     run_dir: Path
     spec: RunSpec

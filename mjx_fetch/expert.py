@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-GAIN = 10.0  # action per metre of position error (saturates at 2 cm)
+GAIN = 10.0  # action per metre of position error (saturates at 10 cm)
 HOVER = 0.05  # approach height above the block, m
 ALIGNED_XY = 0.012  # gripper above the block when closer than this in (x, y)
 AT_BLOCK_Z = 0.015  # gripper low enough to grasp

@@ -61,9 +61,9 @@ def compute_reward(
 
 
 def reward_range(config: EnvConfig) -> tuple[float, float]:
-    """Bounds (low, high) of one step's reward where they are known, else -inf.
+    """Bounds (low, high) of one step's reward where they are known, else -inf / +inf.
 
-    The trainer uses the lower bound to clip critic targets at low / (1 - gamma).
+    The trainer clips critic targets to [low, high] / (1 - gamma) (run.reward_bounds).
     """
     if config.reward == "sparse" and config.c3 == 0:
         if config.has_obstacle:
