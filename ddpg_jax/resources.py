@@ -32,6 +32,11 @@ from ddpg_jax.config import DDPGConfig
 # 132 s together (2026-12-16, one tiny run of train.py, the two in parallel).
 CPU_ENV_STEPS_PER_S = 400.0
 CPU_COMPILE_SECONDS = 65.0
+# eval.py on the same 2 cores, 1000 episodes in one chunk (2026-12-17, no JAX
+# cache): S2 ran 1,130 env-steps/s after a 55.5 s compile, S1 1,504 after
+# 37.6 s. The slower, S2, prices any Fetch evaluation.
+CPU_EVAL_ENV_STEPS_PER_S = 1100.0
+CPU_EVAL_COMPILE_SECONDS = 55.0
 # Share of the free memory a run may plan to use (XLA needs room of its own).
 MEMORY_HEADROOM = 0.9
 NO_ACCELERATOR = "No GPU/TPU found (JAX backend: cpu)"
@@ -111,9 +116,8 @@ def cpu_resume_text(spec, epochs_left: int) -> str:
 
 def estimate_cpu_eval_seconds(runs: int, steps: int) -> float:
     """Wall time on this CPU of evaluating ``runs`` Fetch runs, ``steps`` env steps in
-    all: one compile a run, charged at half of CPU_COMPILE_SECONDS since only the
-    evaluation's program is compiled (a guess, not measured), and the steps."""
-    return runs * CPU_COMPILE_SECONDS / 2 + steps / CPU_ENV_STEPS_PER_S
+    all: one compile a run and the steps, at S2's measured rates."""
+    return runs * CPU_EVAL_COMPILE_SECONDS + steps / CPU_EVAL_ENV_STEPS_PER_S
 
 
 def cpu_eval_text(episodes: int, steps: int, runs: int, fewer: int) -> str:
@@ -126,7 +130,7 @@ def cpu_eval_text(episodes: int, steps: int, runs: int, fewer: int) -> str:
     of_runs = f" for each of {runs} runs" if runs > 1 else ""
     return (
         f"{NO_ACCELERATOR}: {count(episodes, 'episode')}{of_runs} are {steps:,} env steps, "
-        f"~{cost(episodes)} at ~{CPU_ENV_STEPS_PER_S:.0f} env-steps/s; pass --episodes "
+        f"~{cost(episodes)} at ~{CPU_EVAL_ENV_STEPS_PER_S:,.0f} env-steps/s; pass --episodes "
         f"{fewer} (~{cost(fewer)}) for a smaller check, or --allow-slow-cpu to run them here"
     )
 

@@ -16,7 +16,7 @@ import jax
 import numpy as np
 import pytest
 
-from ddpg_jax import evaluation
+from ddpg_jax import evaluation, resources
 from ddpg_jax import run as run_lib
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -348,6 +348,8 @@ def test_a_long_fetch_evaluation_on_cpu_is_refused_with_its_cost(tmp_path):
     assert "No GPU/TPU found" in err and "100,000 episodes are 10,000,000 env steps" in err
     assert "pass --episodes 1000" in err and "--allow-slow-cpu" in err
     assert not (fetch_run / "eval.json").exists()
+    # Priced at the measured CPU evaluation (RESULTS.md): 1000 S2 episodes took 152 s.
+    assert 120 < resources.estimate_cpu_eval_seconds(1, 1000 * 100) < 180
     # An evaluation that --reuse serves from eval.json costs nothing: not refused.
     stored = tmp_path / "s2"
     shutil.copytree(committed / "s2-sparse-penalty1-2048envs", stored)
