@@ -65,6 +65,8 @@ def duration(seconds: float) -> str:
         return f"{seconds:.0f} s"
     if seconds < 2 * 3600:
         return f"{seconds / 60:.0f} min"
+    if seconds < 10 * 3600:
+        return f"{seconds / 3600:.1f} hours"
     return f"{seconds / 3600:,.0f} hours"
 
 

@@ -350,6 +350,13 @@ def test_a_long_fetch_evaluation_on_cpu_is_refused_with_its_cost(tmp_path):
     assert not (fetch_run / "eval.json").exists()
     # Priced at the measured CPU evaluation (RESULTS.md): 1000 S2 episodes took 152 s.
     assert 120 < resources.estimate_cpu_eval_seconds(1, 1000 * 100) < 180
+    assert "~2.5 hours at ~1,100 env-steps/s" in err
+    assert [resources.duration(s) for s in (90, 600, 9000, 280_000)] == [
+        "90 s",
+        "10 min",
+        "2.5 hours",
+        "78 hours",
+    ]
     # An evaluation that --reuse serves from eval.json costs nothing: not refused.
     stored = tmp_path / "s2"
     shutil.copytree(committed / "s2-sparse-penalty1-2048envs", stored)
