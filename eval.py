@@ -72,7 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--video-episodes", type=parse_int, default=None,
                         help=f"--video: episodes to render (default: {MODE_DEFAULTS['video_episodes']})")  # fmt: skip
     parser.add_argument("--video-size", type=parse_size, default=None, metavar="WxH",
-                        help="--video: frame size in pixels (default: 640x480)")  # fmt: skip
+                        help="--video: frame size in pixels (default: {}x{})".format(*MODE_DEFAULTS["video_size"]))  # fmt: skip
     parser.add_argument("--epoch", type=parse_int, default=None,
                         help="evaluate (or render) this kept checkpoint instead of the last, e.g. "
                         "a run's best epoch in metrics.csv (train.py --keep-checkpoints keeps more)")  # fmt: skip
@@ -92,7 +92,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help=f"x axis of --plot (default: {MODE_DEFAULTS['x']})")  # fmt: skip
     parser.add_argument("--layout", choices=plots.LAYOUTS, default=None,
                         help="--plot: runs overlaid in one row, or one row each "
-                        "(default auto: rows for two runs)")  # fmt: skip
+                        f"(default {MODE_DEFAULTS['layout']}: rows for two runs)")  # fmt: skip
     parser.add_argument("--allow-slow-cpu", action="store_true",
                         help="without a GPU/TPU, evaluate as many episodes as asked even when "
                         "that takes over 15 minutes (by default refused with its cost)")  # fmt: skip
