@@ -56,14 +56,25 @@ r.close()
 # ------------------------------------------------------------ OpenGL backend
 
 
+@contextlib.contextmanager
+def quiet_fork_warning() -> Iterator[None]:
+    """Silences JAX's "os.fork() was called" RuntimeWarning, and no other warning.
+
+    For code that starts a process which execs at once (ffmpeg through imageio, a probe
+    interpreter): the deadlock JAX warns of needs a forked child that goes on running
+    this process's threads, which an exec does not.
+    """
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", r"os\.fork\(\) was called", RuntimeWarning)
+        yield
+
+
 def _probe(name: str) -> str | None:
     """None if MuJoCo renders with MUJOCO_GL=name (in a fresh process), else why not."""
     env = {k: v for k, v in os.environ.items() if k != "PYOPENGL_PLATFORM"}
     env["MUJOCO_GL"] = name
     try:
-        with warnings.catch_warnings():
-            # JAX warns about os.fork(); the child execs a fresh interpreter at once.
-            warnings.simplefilter("ignore", RuntimeWarning)
+        with quiet_fork_warning():
             done = subprocess.run(
                 [sys.executable, "-c", _PROBE], env=env, capture_output=True, text=True, timeout=120
             )
@@ -323,9 +334,7 @@ def write_video(path: str | Path, frames, fps: float) -> int:
         if path.suffix.lower() == ".mp4":
             import imageio.v2 as imageio
 
-            # imageio-ffmpeg forks ffmpeg (JAX warns about os.fork(); the child execs at once).
-            stack.enter_context(warnings.catch_warnings())
-            warnings.simplefilter("ignore", RuntimeWarning)
+            stack.enter_context(quiet_fork_warning())  # imageio-ffmpeg forks ffmpeg
             with imageio.get_writer(
                 tmp,
                 fps=fps,

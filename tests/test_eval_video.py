@@ -13,6 +13,8 @@ import contextlib
 import importlib.util
 import io
 import json
+import subprocess
+import sys
 import warnings
 from pathlib import Path
 
@@ -121,9 +123,7 @@ def fetch_model():
 
 
 def read_frames(path: Path) -> list[np.ndarray]:
-    with warnings.catch_warnings():
-        # imageio's mp4 reader forks ffmpeg, which JAX warns about (the child execs at once).
-        warnings.filterwarnings("ignore", "os.fork", RuntimeWarning)
+    with video.quiet_fork_warning():  # imageio's mp4 reader forks ffmpeg
         return list(iio.imiter(path))
 
 
@@ -166,6 +166,24 @@ def test_mp4_falls_back_to_gif_without_ffmpeg(monkeypatch, tmp_path):
     monkeypatch.setattr(video, "mp4_available", lambda: False)
     path, notice = video.video_path(tmp_path / "v.mp4")
     assert path == tmp_path / "v.gif" and "imageio-ffmpeg" in notice
+
+
+def test_quiet_fork_warning_silences_jaxs_fork_warning_and_nothing_else():
+    jax.devices()  # JAX installs its os.fork() warning with its backend
+
+    def fork_then_exec():  # a preexec_fn makes subprocess fork in Python, as imageio-ffmpeg's does
+        subprocess.run([sys.executable, "-c", "pass"], preexec_fn=lambda: None, check=True)
+
+    with warnings.catch_warnings(record=True) as loud:
+        warnings.simplefilter("always")
+        fork_then_exec()
+    assert any("os.fork() was called" in str(w.message) for w in loud)
+    with warnings.catch_warnings(record=True) as quiet:
+        warnings.simplefilter("always")
+        with video.quiet_fork_warning():
+            fork_then_exec()
+            np.array([np.nan]).astype(np.uint8)
+    assert [str(w.message) for w in quiet] == ["invalid value encountered in cast"]
 
 
 def test_gl_backend_is_found():
