@@ -254,8 +254,9 @@ def case_of(spec: run_lib.RunSpec) -> tuple[str, str] | None:
     return spec.env_config["scenario"], spec.env_config["reward"]
 
 
-# What a run adds to the paper's S2 task; the case column names them when set.
-SHAPING_FIELDS = ("collision_penalty", "obstacle_clearance")
+# What a run adds to the paper's S2 task (the reward and spawn terms a resume or a
+# curriculum stage may change); the case column names them when set.
+SHAPING_FIELDS = run_lib.RESUME_CHANGEABLE["fetch"]
 
 
 def shaping_of(spec: run_lib.RunSpec) -> dict:
