@@ -422,16 +422,19 @@ def small_cpu_spec(spec: RunSpec) -> RunSpec:
     )
 
 
-def _shrunk_flags(options: Mapping[str, Any], small: RunSpec | None) -> list[str]:
+def _shrunk_flags(options: Mapping[str, Any], spec: RunSpec, small: RunSpec | None) -> list[str]:
     """The flags given (as "--num-envs 256") whose value the small CPU spec replaces."""
     if small is None:
         return []
-    shrunk = {**small.env_config, **dataclasses.asdict(small.ddpg), "epochs": small.epochs}
-    names = (*SMALL_CPU_ENV, *SMALL_CPU_DDPG, "buffer_size", "epochs")
+
+    def values(s: RunSpec) -> dict:
+        return {**s.env_config, **dataclasses.asdict(s.ddpg), "epochs": s.epochs}
+
+    given, shrunk = values(spec), values(small)
     return [
         f"{_flag(name)} {options[name]}"
-        for name in names
-        if name in options and options[name] != shrunk[name]
+        for name in shrunk
+        if name in options and given[name] != shrunk[name]
     ]
 
 
@@ -574,7 +577,7 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
     if backend == "cpu" and spec.env == "fetch":
         replace = not allow_slow_cpu and resources.estimate_cpu_seconds(spec) > SLOW_CPU_SECONDS
         small = small_cpu_spec(spec) if replace else None
-        notice = resources.cpu_notice(spec, small, _shrunk_flags(options, small))
+        notice = resources.cpu_notice(spec, small, _shrunk_flags(options, spec, small))
         spec = small or spec
     run_dir = Path(run_dir) if run_dir is not None else default_run_dir(spec)
     if holds_run(run_dir):
