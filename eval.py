@@ -37,7 +37,7 @@ import signal
 import sys
 from pathlib import Path
 
-from ddpg_jax import evaluation, plots, reference_eval, resources, video
+from ddpg_jax import evaluation, plots, reference_eval, resources, trained, video
 from ddpg_jax import run as run_lib
 from ddpg_jax.cli import Parser, UsageError, parse_int
 
@@ -136,7 +136,7 @@ def check_cpu_cost(args, episodes: int) -> None:
         return
     steps = runs = 0
     for run_dir in args.run:
-        _, spec = run_lib.read_run_spec(Path(run_dir))
+        _, spec = trained.read_run_spec(Path(run_dir))
         if spec.env != "fetch" or (
             args.reuse
             and evaluation.stored_run_record(run_dir, episodes, seed=args.seed, epoch=args.epoch)
@@ -172,7 +172,7 @@ def _video(args) -> int:
         )
     video.video_path(args.video)  # a bad name fails before anything loads
     video.select_gl_backend()
-    policy = run_lib.load_policy(run_dir, args.epoch)
+    policy = trained.load_policy(run_dir, args.epoch)
     width, height = args.video_size
     result = video.render_video(
         policy, args.video, episodes=args.video_episodes, seed=args.seed, height=height, width=width

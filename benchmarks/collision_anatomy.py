@@ -123,8 +123,9 @@ def main(argv=None):
     import mujoco
 
     from benchmarks.expert_rates import expert_controller
-    from ddpg_jax import run as run_lib
+    from ddpg_jax import trained
     from ddpg_jax.evaluation import checkpoint_controller
+    from ddpg_jax.run import RunError
     from mjx_fetch import EnvConfig, FetchPickAndPlace
 
     clearance = (
@@ -134,9 +135,9 @@ def main(argv=None):
         if args.expert:
             env = FetchPickAndPlace(EnvConfig(scenario="s2", **clearance))
         else:
-            policy = run_lib.load_policy(args.run).with_env_config(**clearance)
+            policy = trained.load_policy(args.run).with_env_config(**clearance)
             env = policy.env
-    except (run_lib.RunError, ValueError) as e:
+    except (RunError, ValueError) as e:
         p.error(str(e))
     if args.expert:
         act = expert_controller(env)

@@ -111,14 +111,15 @@ def run_parser(description: str) -> argparse.ArgumentParser:
 
 
 def load_runs(p: argparse.ArgumentParser, args) -> list:
-    """The runs' policies (run_lib.load_policy); bad --episodes or runs end in p.error."""
+    """The runs' policies (trained.load_policy); bad --episodes or runs end in p.error."""
     if args.episodes < 1:
         p.error("--episodes must be positive")
-    from ddpg_jax import run as run_lib
+    from ddpg_jax import trained
+    from ddpg_jax.run import RunError
 
     try:
-        return [run_lib.load_policy(r) for r in args.run]
-    except (run_lib.RunError, ValueError) as e:
+        return [trained.load_policy(r) for r in args.run]
+    except (RunError, ValueError) as e:
         p.error(str(e))
 
 

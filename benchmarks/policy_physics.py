@@ -23,8 +23,9 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import mjx_fetch  # noqa: E402, F401  (XLA's CPU flags, before JAX starts)
-from ddpg_jax import run as run_lib  # noqa: E402
+from ddpg_jax import trained  # noqa: E402
 from ddpg_jax.evaluation import evaluate_policy  # noqa: E402
+from ddpg_jax.run import RunError  # noqa: E402
 from mjx_fetch.config import PHYSICS_VARIANTS as VARIANTS  # noqa: E402
 
 
@@ -53,8 +54,8 @@ def main(argv=None):
     if any(c < 0 for c in args.clearances or ()):
         p.error("--clearances must be >= 0")
     try:
-        policy = run_lib.load_policy(args.run)
-    except run_lib.RunError as e:
+        policy = trained.load_policy(args.run)
+    except RunError as e:
         p.error(str(e))
     if args.clearances and not policy.spec.has_obstacle:
         p.error(f"--clearances: {args.run} is an S1 run, without an obstacle")

@@ -1,7 +1,7 @@
 """Batch evaluation of a trained run: the paper's Table I from many fresh episodes.
 
 :func:`evaluate_run` loads a run's last checkpoint, or a kept ``epoch`` (read-only, through
-:func:`ddpg_jax.run.load_policy`), rebuilds its env from ``config.json`` and
+:func:`ddpg_jax.trained.load_policy`), rebuilds its env from ``config.json`` and
 runs the deterministic policy (no exploration noise) on ``episodes`` fresh
 random episodes, ``chunk`` at a time. Every chunk calls one compiled function
 ``chunk_fn(actor_params, normalizer, key, start)``: episode ``i`` resets from
@@ -37,6 +37,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ddpg_jax import run as run_lib
+from ddpg_jax import trained
 from ddpg_jax.run import RunError
 from ddpg_jax.training import networks_for
 
@@ -116,7 +117,7 @@ def policy_controller(networks, actor_params, normalizer):
     return act
 
 
-def checkpoint_controller(policy: run_lib.PolicyCheckpoint):
+def checkpoint_controller(policy: trained.PolicyCheckpoint):
     """A loaded run's deterministic policy as a batched ``act(obs)`` on ``policy.env``."""
     networks = networks_for(policy.env, policy.spec.ddpg)
     return policy_controller(networks, policy.actor_params, policy.normalizer)
@@ -189,7 +190,7 @@ def _no_bar(iterable, **_):
 
 
 def evaluate_policy(
-    policy: run_lib.PolicyCheckpoint,
+    policy: trained.PolicyCheckpoint,
     episodes: int,
     *,
     seed: int = 0,
@@ -326,9 +327,9 @@ def stored_run_record(
     config.json and the checkpoint index alone: no env is built, nothing restored.
     """
     run_dir = Path(run_dir)
-    config, spec = run_lib.read_run_spec(run_dir)
+    config, spec = trained.read_run_spec(run_dir)
     at = run_lib.checkpoint_epoch(run_dir, epoch)  # refuses an epoch no longer kept
-    spec = run_lib.spec_trained_at(config, spec, at)  # as load_policy's
+    spec = trained.spec_trained_at(config, spec, at)  # as load_policy's
     stored = matching_record(run_dir, at, episodes, seed)
     if stored is None:
         return None
@@ -358,14 +359,14 @@ def evaluate_run(
         stored = stored_run_record(run_dir, episodes, seed=seed, epoch=epoch)
         if stored is not None:
             return stored
-    policy = run_lib.load_policy(run_dir, epoch)
+    policy = trained.load_policy(run_dir, epoch)
     return evaluate_loaded_run(
         policy, episodes, seed=seed, chunk=chunk, progress=progress, write=write
     )
 
 
 def evaluate_loaded_run(
-    policy: run_lib.PolicyCheckpoint,
+    policy: trained.PolicyCheckpoint,
     episodes: int = DEFAULT_EPISODES,
     *,
     seed: int = 0,
@@ -373,7 +374,7 @@ def evaluate_loaded_run(
     progress: Callable | None = None,
     write: bool = True,
 ) -> dict:
-    """evaluate_run for a policy already loaded with :func:`ddpg_jax.run.load_policy`."""
+    """evaluate_run for a policy already loaded with :func:`ddpg_jax.trained.load_policy`."""
     result = evaluate_policy(policy, episodes, seed=seed, chunk=chunk, progress=progress)
     case = case_of(policy.spec)
     record = {

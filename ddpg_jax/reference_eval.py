@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ddpg_jax import evaluation
+from ddpg_jax import evaluation, trained
 from ddpg_jax import run as run_lib
 from ddpg_jax.run import RunError
 
@@ -55,7 +55,7 @@ def reference_seed(seed: int, episode: int) -> int:
     return int(np.random.SeedSequence([seed, evaluation.EVAL_STREAM, episode]).generate_state(1)[0])
 
 
-def make_actor(policy: run_lib.PolicyCheckpoint) -> Callable:
+def make_actor(policy: trained.PolicyCheckpoint) -> Callable:
     """(observation (25,), goal (3,)) numpy -> action (4,) numpy, jitted on the CPU."""
     import jax
 
@@ -76,7 +76,7 @@ def make_actor(policy: run_lib.PolicyCheckpoint) -> Callable:
 
 
 def evaluate_reference(
-    policy: run_lib.PolicyCheckpoint,
+    policy: trained.PolicyCheckpoint,
     episodes: int = DEFAULT_EPISODES,
     *,
     seed: int = 0,
@@ -132,7 +132,7 @@ def evaluate_reference(
 def _check_stored_run(run_dir: Path) -> None:
     """check_reference_compatible on config.json alone (load_policy reports a bad run dir)."""
     try:
-        _, spec = run_lib.read_run_spec(run_dir)
+        _, spec = trained.read_run_spec(run_dir)
     except RunError:
         return
     check_reference_compatible(spec)
@@ -160,7 +160,7 @@ def evaluate_run_reference(
 
     evaluation.check_counts(episodes, chunk)
     _check_stored_run(Path(run_dir))  # refuse S2 / 5-D runs before loading anything
-    policy = run_lib.load_policy(run_dir, epoch)
+    policy = trained.load_policy(run_dir, epoch)
     check_reference_compatible(policy.spec)
     reference_result = evaluate_reference(policy, episodes, seed=seed, progress=progress)
     mjx_record, source = None, None

@@ -19,6 +19,8 @@ last checkpoint; with the buffer saved (``save_buffer``) it continues exactly
 as the uninterrupted run would have (same seed, same device): evaluation keys
 come from (seed, epoch) and everything else from the checkpointed state.
 
+Reading a finished run back (its policy, for evaluation) is :mod:`ddpg_jax.trained`.
+
 Failures a user can fix raise :class:`RunError` with a one-line message.
 """
 
@@ -992,7 +994,9 @@ def _check_compiled_memory(compiled: dict, shapes: TrainState, events: Events) -
         )
 
 
-def _check_stored_sizes(stored_config: dict, env, run_dir: Path) -> None:
+def check_stored_sizes(stored_config: dict, env, run_dir: Path) -> None:
+    """RunError (one line) when config.json's env sizes are not ``env``'s: its checkpoints
+    would not fit (a resume's and load_policy's check)."""
     sizes, stored = env_sizes(env), stored_config.get("env_sizes")
     if stored is not None and stored != sizes:
         raise RunError(
@@ -1167,7 +1171,7 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
     length = env.episode_length
     stored_config = read_run_config(run_dir) if setup.resume else None
     if stored_config is not None:
-        _check_stored_sizes(stored_config, env, run_dir)
+        check_stored_sizes(stored_config, env, run_dir)
     devices = setup.devices
     init = functools.partial(init_train_state, env=env, config=cfg, num_devices=devices)
     key = jax.random.PRNGKey(spec.seed)
@@ -1335,74 +1339,7 @@ def _finish_stage_compile(ahead, events: Events):
     return finish
 
 
-# ------------------------------------------------------------ evaluation
-
-
-@dataclasses.dataclass(frozen=True)
-class PolicyCheckpoint:
-    """What evaluating a run needs: its spec, the env, and the policy of one kept
-    checkpoint (the last unless load_policy is given an epoch)."""
-
-    run_dir: Path
-    spec: RunSpec
-    env: Any
-    actor_params: Any
-    normalizer: Any
-    epoch: int
-    meta: dict
-    critic_params: Any = None  # for diagnostics of the critic (benchmarks/critic_fit.py)
-
-    def with_env_config(self, **overrides) -> PolicyCheckpoint:
-        """The same policy on its env with these EnvConfig fields replaced.
-
-        The env's own checks apply (ValueError for a bad value). For settings
-        that keep the observation layout (physics, spawn): the benchmarks
-        that ask how a trained policy fares on another env.
-        """
-        spec = dataclasses.replace(self.spec, env_config={**self.spec.env_config, **overrides})
-        return dataclasses.replace(self, spec=spec, env=make_env(spec))
-
-
-def spec_trained_at(stored_config: dict, spec: RunSpec, epoch: int) -> RunSpec:
-    """The spec that trained a run's checkpoint of ``epoch``: ``spec`` (config.json's,
-    the values in force now) with every change recorded after that epoch undone.
-
-    config.json records each change with its old and new values: curriculum
-    stages under ``stages`` (``after_epoch``), resumes under ``resumes``
-    (``from_epoch``). A change after epoch B applies from epoch B + 1, so a
-    checkpoint of epoch <= B predates it; the earliest such change holds the
-    value it was trained with.
-    """
-    records = [(s["after_epoch"], s["changed"]) for s in stored_config.get("stages", ())]
-    records += [
-        (r["from_epoch"], r["changed"])
-        for r in stored_config.get("resumes", ())
-        if r.get("changed")
-    ]
-    trained = {}
-    for boundary, changed in sorted(records, key=lambda record: -record[0]):
-        if boundary >= epoch:
-            trained.update({name: old for name, (old, _new) in changed.items()})
-    if not trained:
-        return spec
-    ddpg = {k: v for k, v in trained.items() if k in DDPG_FIELDS}
-    env_config = {k: v for k, v in trained.items() if k not in DDPG_FIELDS}
-    return dataclasses.replace(
-        spec,
-        env_config={**spec.env_config, **env_config},
-        ddpg=dataclasses.replace(spec.ddpg, **ddpg),
-    )
-
-
-def read_run_spec(run_dir: Path) -> tuple[dict, RunSpec]:
-    """(config.json's dict, its RunSpec) of a run; RunError (one line) when there is none."""
-    if not run_dir.is_dir():
-        raise RunError(f"{run_dir}: no such run directory")
-    path = run_dir / "config.json"
-    if not path.is_file():
-        raise RunError(f"{run_dir} holds no run (no config.json)")
-    stored = read_run_config(run_dir)
-    return stored, spec_from_config(stored, path)
+# ------------------------------------------------ a run read back
 
 
 def spec_from_config(stored, path: Path) -> RunSpec:
@@ -1431,53 +1368,10 @@ def checkpoint_epoch(run_dir: str | Path, epoch: int | None = None) -> int:
     try:
         return check_kept(checkpoints, epoch, kept_epochs_read_only(checkpoints))
     except FileNotFoundError:
-        raise _no_checkpoint(run_dir) from None
+        raise missing_checkpoint(run_dir) from None
     except LookupError as e:
         raise RunError(str(e)) from None
 
 
-def _no_checkpoint(run_dir: str | Path) -> RunError:
+def missing_checkpoint(run_dir: str | Path) -> RunError:
     return RunError(f"{run_dir} holds no checkpoint (nothing in {Path(run_dir) / 'checkpoints'})")
-
-
-def load_policy(run_dir: str | Path, epoch: int | None = None) -> PolicyCheckpoint:
-    """Reads config.json, rebuilds the env and restores the actor + normaliser (read-only).
-
-    The env is the one the checkpoint trained on (spec_trained_at): for a
-    checkpoint from before a curriculum stage or a resume's change, the
-    values in force then.
-
-    ``epoch``: that checkpoint (one of those kept) instead of the newest.
-    Raises RunError (one line) for a missing run, a missing or unreadable
-    checkpoint, an epoch not kept, or a checkpoint that does not fit the env
-    rebuilt from config.json.
-    """
-    from ddpg_jax.checkpoint import restore_state_read_only
-
-    run_dir = Path(run_dir)
-    stored, spec = read_run_spec(run_dir)
-    epoch = checkpoint_epoch(run_dir, epoch)
-    spec = spec_trained_at(stored, spec, epoch)
-    env = make_env(spec)
-    _check_stored_sizes(stored, env, run_dir)
-    init = functools.partial(init_train_state, env=env, config=spec.ddpg)
-    shapes = jax.eval_shape(init, jax.random.PRNGKey(0))
-    checkpoints = run_dir / "checkpoints"
-    try:
-        state, meta, epoch = restore_state_read_only(checkpoints, shapes, epoch)
-    except FileNotFoundError:
-        raise _no_checkpoint(run_dir) from None
-    except Exception as e:  # orbax reports corrupt files and mismatched trees in many ways
-        text = str(e).strip()
-        first = text.splitlines()[0] if text else type(e).__name__
-        raise RunError(f"cannot restore the checkpoint in {checkpoints}: {first}") from None
-    return PolicyCheckpoint(
-        run_dir=run_dir,
-        spec=spec,
-        env=env,
-        actor_params=state.actor_params,
-        normalizer=state.normalizer,
-        epoch=epoch,
-        meta=meta,
-        critic_params=state.critic_params,
-    )

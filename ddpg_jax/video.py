@@ -206,7 +206,7 @@ def make_record_fn(env, config, episodes: int):
 
 
 def record_episodes(policy, episodes: int, *, seed: int = 0) -> Recording:
-    """Runs ``episodes`` episodes of ``policy`` (a run_lib.PolicyCheckpoint) in MJX."""
+    """Runs ``episodes`` episodes of ``policy`` (a trained.PolicyCheckpoint) in MJX."""
     import jax
 
     from ddpg_jax.evaluation import EVAL_STREAM

@@ -16,7 +16,7 @@ import jax
 import numpy as np
 import pytest
 
-from ddpg_jax import evaluation, resources
+from ddpg_jax import evaluation, resources, trained
 from ddpg_jax import run as run_lib
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -215,7 +215,7 @@ def test_eval_writes_json_and_markdown_and_leaves_checkpoints_alone(run_dir):
 
 
 def test_chunking_does_not_change_the_numbers(run_dir):
-    policy = run_lib.load_policy(run_dir)
+    policy = trained.load_policy(run_dir)
     one = evaluation.evaluate_policy(policy, 100, seed=3, chunk=100)
     three = evaluation.evaluate_policy(policy, 100, seed=3, chunk=40)  # 120 run, 20 dropped
     assert three["chunks"] == 3 and one["chunks"] == 1
@@ -231,7 +231,7 @@ def test_chunking_does_not_change_the_numbers(run_dir):
 
 
 def test_episodes_with_an_undone_physics_step_are_counted_and_said(run_dir):
-    policy = run_lib.load_policy(run_dir).with_env_config(unstable_prob=0.4)
+    policy = trained.load_policy(run_dir).with_env_config(unstable_prob=0.4)
     result = evaluation.evaluate_policy(policy, 20, chunk=8)
     assert 0 < result["physics_unstable"] <= 20 and result["episodes"] == 20
     counted = sum(result[c]["count"] for c in ("success", "failed_to_reach"))
@@ -269,7 +269,7 @@ def test_runs_of_two_seeds_get_a_summary_row_and_reuse_reads_eval_json(
 
     before = [snapshot(d) for d in (run_dir, other)]
     with monkeypatch.context() as patch:  # a reused evaluation neither builds an env nor restores
-        patch.setattr(run_lib, "load_policy", lambda *a, **k: pytest.fail("policy loaded"))
+        patch.setattr(trained, "load_policy", lambda *a, **k: pytest.fail("policy loaded"))
         code, again, err = evaluate("--reuse", "--run", run_dir, "--run", other, "--episodes", 30)
     assert code == 0, err
     assert (
@@ -381,8 +381,8 @@ def test_epoch_picks_a_kept_checkpoint_and_an_unkept_one_fails_cleanly(run_dir, 
     assert (first["checkpoint_epoch"], last["checkpoint_epoch"]) == (1, 2)
     # Epoch 1 of the longer run is the fixture's run: the same policy, the same numbers.
     assert (
-        evaluation.evaluate_policy(run_lib.load_policy(longer, 1), 20)["success"]
-        == (evaluation.evaluate_policy(run_lib.load_policy(run_dir), 20)["success"])
+        evaluation.evaluate_policy(trained.load_policy(longer, 1), 20)["success"]
+        == (evaluation.evaluate_policy(trained.load_policy(run_dir), 20)["success"])
     )
     code, out, err = evaluate("--run", longer, "--episodes", 20, "--epoch", 1, "--reuse")
     assert code == 0 and "epoch 1, from its eval.json" in out, err
@@ -430,7 +430,7 @@ def test_checkpoint_of_another_observation_size_fails_cleanly(run_dir, tmp_path)
 
 def test_a_loaded_policy_moves_to_another_env_config_and_keeps_its_weights():
     """PolicyCheckpoint.with_env_config: what policy_physics / collision_anatomy use."""
-    policy = run_lib.load_policy(ROOT / "benchmarks" / "trained" / "s2-sparse-penalty1-2048envs")
+    policy = trained.load_policy(ROOT / "benchmarks" / "trained" / "s2-sparse-penalty1-2048envs")
     assert policy.env.config.obstacle_clearance == 0.0  # as trained
     moved = policy.with_env_config(obstacle_clearance=0.03, timestep=0.005)
     assert moved.env.config.obstacle_clearance == 0.03 and moved.env.n_substeps == 8
@@ -451,7 +451,7 @@ def test_the_committed_trained_run_loads_as_the_readme_uses_it():
     A change of the observation layout, the networks or the checkpoint format
     that breaks the README's evaluation commands fails here (no compile).
     """
-    policy = run_lib.load_policy(ROOT / "benchmarks" / "trained" / "s1-sparse-2048envs")
+    policy = trained.load_policy(ROOT / "benchmarks" / "trained" / "s1-sparse-2048envs")
     assert policy.epoch == 7
     assert (policy.spec.env_config["scenario"], policy.spec.env_config["reward"]) == (
         "s1",

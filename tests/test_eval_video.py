@@ -24,7 +24,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from ddpg_jax import evaluation, reference_eval, video
+from ddpg_jax import evaluation, reference_eval, trained, video
 from ddpg_jax import run as run_lib
 from ddpg_jax.checkpoint import Checkpointer
 from ddpg_jax.training import init_train_state
@@ -261,9 +261,9 @@ def test_gymnasium_backend_reuses_a_matching_mjx_evaluation(s1_run):
 
 def test_gymnasium_backend_loads_the_policy_once_without_a_matching_record(s1_run, monkeypatch):
     # No eval.json: the MJX side evaluates the policy the reference side loaded.
-    loads, real_load_policy = [], run_lib.load_policy
+    loads, real_load_policy = [], trained.load_policy
     monkeypatch.setattr(
-        run_lib, "load_policy", lambda *a, **k: loads.append(a) or real_load_policy(*a, **k)
+        trained, "load_policy", lambda *a, **k: loads.append(a) or real_load_policy(*a, **k)
     )
     table = evaluation.outcome_table({"is_success": np.array([1.0, 1.0])}, has_obstacle=False)
     fake = {**table, "episodes": 2, "seed": 0, "mean_final_distance": 0.01, "episodes_per_s": 1.0}

@@ -25,7 +25,7 @@ from pathlib import Path
 import jax
 import pytest
 
-from ddpg_jax import resources
+from ddpg_jax import resources, trained
 from ddpg_jax import run as run_lib
 from ddpg_jax.checkpoint import Checkpointer
 from ddpg_jax.config import default_config
@@ -529,7 +529,7 @@ def test_resume_of_a_run_stored_before_a_field_existed_reads_it_as_trained(tmp_p
     shutil.copy(ROOT / "benchmarks" / "trained" / "s2-sparse-2048envs" / "config.json", run)
     stored = json.loads((run / "config.json").read_text())["spec"]["env_config"]
     assert "collision_penalty" not in stored and "obstacle_clearance" not in stored
-    assert run_lib.read_run_spec(run)[1].env_config["obstacle_clearance"] == 0.0  # as trained
+    assert trained.read_run_spec(run)[1].env_config["obstacle_clearance"] == 0.0  # as trained
     setup = run_lib.plan_run({"resume": str(run), "collision_penalty": 1.0}, backend="gpu")
     assert setup.changes == {"collision_penalty": (0.0, 1.0), "reward_min": (-2.0, -3.0)}
     assert setup.spec.env_config["obstacle_clearance"] == 0.0  # not asked for: as trained
@@ -693,12 +693,12 @@ def test_spec_trained_at_undoes_the_changes_recorded_after_the_epoch():
                                            "reward_min": [-5.0, -7.0]}},
         ],
     }  # fmt: skip
-    at = {e: run_lib.spec_trained_at(stored, spec, e) for e in (5, 10, 11, 20, 21)}
+    at = {e: trained.spec_trained_at(stored, spec, e) for e in (5, 10, 11, 20, 21)}
     assert {e: s.env_config["collision_penalty"] for e, s in at.items()} == {
         5: 1.0, 10: 1.0, 11: 3.0, 20: 3.0, 21: 5.0
     }  # fmt: skip
     assert at[20].ddpg.reward_min == -5.0 and at[21] is spec
-    assert run_lib.spec_trained_at({}, spec, 1) is spec
+    assert trained.spec_trained_at({}, spec, 1) is spec
 
 
 def test_curriculum_stages_begin_in_the_run_and_on_resume_alike(tmp_path, jax_cache):
@@ -724,7 +724,7 @@ def test_curriculum_stages_begin_in_the_run_and_on_resume_alike(tmp_path, jax_ca
     assert returns[1] < returns[0] - 1, returns
     assert float(rows[1]["compile_seconds"]) > 0  # the stage's compile, on its epoch's row
     # Each checkpoint is evaluated on the env it trained on.
-    before, after = run_lib.load_policy(straight, epoch=1), run_lib.load_policy(straight)
+    before, after = trained.load_policy(straight, epoch=1), trained.load_policy(straight)
     assert before.spec.env_config["action_cost"] == 0.0 and before.spec.ddpg.reward_min == -1.0
     assert after.epoch == 2 and after.spec.env_config["action_cost"] == 1.0
 

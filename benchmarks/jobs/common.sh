@@ -29,8 +29,8 @@ piece() {
 
 # finished RUN_DIR: true when the run's last piece trained its final epoch.
 finished() {
-  python3 -c "import sys; from pathlib import Path; from ddpg_jax import run; d=Path(sys.argv[1]); \
-sys.exit(run.checkpoint_epoch(d) != run.read_run_spec(d)[1].epochs)" "$1" 2>/dev/null
+  python3 -c "import sys; from pathlib import Path; from ddpg_jax import run, trained; d=Path(sys.argv[1]); \
+sys.exit(run.checkpoint_epoch(d) != trained.read_run_spec(d)[1].epochs)" "$1" 2>/dev/null
 }
 
 # kept RUN_DIR: the epochs of its kept checkpoints, oldest first, one a line (the
