@@ -19,7 +19,7 @@ last checkpoint; with the buffer saved (``save_buffer``) it continues exactly
 as the uninterrupted run would have (same seed, same device): evaluation keys
 come from (seed, epoch) and everything else from the checkpointed state.
 
-Reading a finished run back (its policy, for evaluation) is :mod:`ddpg_jax.trained`.
+Reading a run directory back (its policy, for evaluation) is :mod:`ddpg_jax.trained`.
 
 Failures a user can fix raise :class:`RunError` with a one-line message.
 """

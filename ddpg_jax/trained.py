@@ -1,4 +1,4 @@
-"""A finished run read back: the spec each checkpoint trained with, and its policy.
+"""A run directory read back: the spec each checkpoint trained with, and its policy.
 
 eval.py, the video writer, the reference-env evaluation and the benchmarks
 load a run through :func:`load_policy`: config.json's spec, the env rebuilt
