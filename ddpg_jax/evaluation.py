@@ -327,9 +327,7 @@ def stored_run_record(
     config.json and the checkpoint index alone: no env is built, nothing restored.
     """
     run_dir = Path(run_dir)
-    config, spec = trained.read_run_spec(run_dir)
-    at = run_lib.checkpoint_epoch(run_dir, epoch)  # refuses an epoch no longer kept
-    spec = trained.spec_trained_at(config, spec, at)  # as load_policy's
+    _, spec, at = trained.checkpoint_spec(run_dir, epoch)  # refuses an epoch no longer kept
     stored = matching_record(run_dir, at, episodes, seed)
     if stored is None:
         return None

@@ -97,10 +97,24 @@ def read_run_spec(run_dir: Path) -> tuple[dict, RunSpec]:
     return stored, spec_from_config(stored, path)
 
 
+def checkpoint_spec(run_dir: str | Path, epoch: int | None = None) -> tuple[dict, RunSpec, int]:
+    """(config.json's dict, the spec that trained the checkpoint, its epoch) of a run.
+
+    The checkpoint is ``epoch``'s (one of those kept) or the newest. Read from
+    config.json and the checkpoint index alone: no env is built, nothing is
+    restored. RunError (one line) for a missing run or checkpoint, or an epoch
+    not kept.
+    """
+    run_dir = Path(run_dir)
+    stored, spec = read_run_spec(run_dir)
+    epoch = checkpoint_epoch(run_dir, epoch)
+    return stored, spec_trained_at(stored, spec, epoch), epoch
+
+
 def load_policy(run_dir: str | Path, epoch: int | None = None) -> PolicyCheckpoint:
     """Reads config.json, rebuilds the env and restores the actor + normaliser (read-only).
 
-    The env is the one the checkpoint trained on (spec_trained_at): for a
+    The env is the one the checkpoint trained on (checkpoint_spec): for a
     checkpoint from before a curriculum stage or a resume's change, the
     values in force then.
 
@@ -112,9 +126,7 @@ def load_policy(run_dir: str | Path, epoch: int | None = None) -> PolicyCheckpoi
     from ddpg_jax.checkpoint import restore_state_read_only
 
     run_dir = Path(run_dir)
-    stored, spec = read_run_spec(run_dir)
-    epoch = checkpoint_epoch(run_dir, epoch)
-    spec = spec_trained_at(stored, spec, epoch)
+    stored, spec, epoch = checkpoint_spec(run_dir, epoch)
     env = make_env(spec)
     check_stored_sizes(stored, env, run_dir)
     init = functools.partial(init_train_state, env=env, config=spec.ddpg)
