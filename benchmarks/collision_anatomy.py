@@ -125,7 +125,7 @@ def main(argv=None):
     from benchmarks.expert_rates import expert_controller
     from ddpg_jax import trained
     from ddpg_jax.evaluation import checkpoint_controller
-    from ddpg_jax.run import RunError
+    from ddpg_jax.spec import RunError
     from mjx_fetch import EnvConfig, FetchPickAndPlace
 
     clearance = (

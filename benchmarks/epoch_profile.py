@@ -36,7 +36,7 @@ from benchmarks.env_throughput import best_time, measure_mjx  # noqa: E402
 from ddpg_jax.config import preset  # noqa: E402
 from ddpg_jax.exploration import make_explore  # noqa: E402
 from ddpg_jax.rollout import make_rollout  # noqa: E402
-from ddpg_jax.run import reward_bounds  # noqa: E402
+from ddpg_jax.spec import reward_bounds  # noqa: E402
 from ddpg_jax.training import init_train_state, make_train_epoch, networks_for  # noqa: E402
 from mjx_fetch import EnvConfig, FetchPickAndPlace  # noqa: E402
 

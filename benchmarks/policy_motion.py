@@ -115,7 +115,7 @@ def load_runs(p: argparse.ArgumentParser, args) -> list:
     if args.episodes < 1:
         p.error("--episodes must be positive")
     from ddpg_jax import trained
-    from ddpg_jax.run import RunError
+    from ddpg_jax.spec import RunError
 
     try:
         return [trained.load_policy(r) for r in args.run]

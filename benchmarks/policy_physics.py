@@ -25,7 +25,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import mjx_fetch  # noqa: E402, F401  (XLA's CPU flags, before JAX starts)
 from ddpg_jax import trained  # noqa: E402
 from ddpg_jax.evaluation import evaluate_policy  # noqa: E402
-from ddpg_jax.run import RunError  # noqa: E402
+from ddpg_jax.spec import RunError  # noqa: E402
 from mjx_fetch.config import PHYSICS_VARIANTS as VARIANTS  # noqa: E402
 
 

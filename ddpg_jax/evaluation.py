@@ -36,9 +36,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ddpg_jax import run as run_lib
 from ddpg_jax import trained
-from ddpg_jax.run import RunError
+from ddpg_jax.spec import RESUME_CHANGEABLE, RunError, RunSpec
 from ddpg_jax.training import networks_for
 
 Z_95 = 1.959963984540054  # two-sided 95 % normal quantile
@@ -248,7 +247,7 @@ def check_counts(episodes, chunk) -> None:
 # ------------------------------------------------------------ runs and tables
 
 
-def case_of(spec: run_lib.RunSpec) -> tuple[str, str] | None:
+def case_of(spec: RunSpec) -> tuple[str, str] | None:
     """(scenario, reward) of a Fetch run (the paper's case), None for other envs."""
     if spec.env != "fetch":
         return None
@@ -257,10 +256,10 @@ def case_of(spec: run_lib.RunSpec) -> tuple[str, str] | None:
 
 # What a run adds to the paper's S2 task (the reward and spawn terms a resume or a
 # curriculum stage may change); the case column names them when set.
-SHAPING_FIELDS = run_lib.RESUME_CHANGEABLE["fetch"]
+SHAPING_FIELDS = RESUME_CHANGEABLE["fetch"]
 
 
-def shaping_of(spec: run_lib.RunSpec) -> dict:
+def shaping_of(spec: RunSpec) -> dict:
     """The S2 run's collision penalty and spawn clearance; {} for other runs."""
     if not spec.has_obstacle:
         return {}
@@ -274,7 +273,7 @@ def paper_row(case: tuple[str, str] | None) -> dict | None:
     return {name: value for name, value in zip(COLUMNS, values, strict=True)}
 
 
-def config_digest(spec: run_lib.RunSpec) -> str:
+def config_digest(spec: RunSpec) -> str:
     """A short hash of a run's configuration, its seed (and epoch budget) left out.
 
     Runs with the same digest differ only in their training seed.
@@ -287,7 +286,7 @@ def config_digest(spec: run_lib.RunSpec) -> str:
     return hashlib.sha256(json.dumps(values, sort_keys=True).encode()).hexdigest()[:12]
 
 
-def _identity(spec: run_lib.RunSpec) -> dict:
+def _identity(spec: RunSpec) -> dict:
     """What tells a run's seed apart from its configuration (for :func:`seed_summaries`)."""
     return {"train_seed": spec.seed, "config_digest": config_digest(spec)}
 

@@ -12,8 +12,8 @@ import json
 from collections.abc import Sequence
 from pathlib import Path
 
-from ddpg_jax.run import RunError
 from ddpg_jax.run_logging import read_metrics_csv
+from ddpg_jax.spec import RunError
 
 X_AXES = {"epoch": "epoch", "env_steps": "env steps", "wall_time": "wall-clock seconds"}
 PANELS = (

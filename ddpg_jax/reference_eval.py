@@ -23,15 +23,14 @@ from pathlib import Path
 import numpy as np
 
 from ddpg_jax import evaluation, trained
-from ddpg_jax import run as run_lib
-from ddpg_jax.run import RunError
+from ddpg_jax.spec import RunError, RunSpec
 
 DEFAULT_EPISODES = 300
 REFERENCE_OBSERVATION_SIZE = 25
 REFERENCE_DISTANCE_THRESHOLD = 0.05
 
 
-def check_reference_compatible(spec: run_lib.RunSpec) -> None:
+def check_reference_compatible(spec: RunSpec) -> None:
     """Raises RunError unless the run's policy can act in the reference env."""
     if spec.env != "fetch":
         raise RunError(f"--backend gymnasium needs a Fetch run, this is a {spec.env!r} run")

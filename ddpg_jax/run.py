@@ -3,8 +3,9 @@
 Two steps, so that every check happens before anything is written:
 
 * :func:`plan_run` turns the options given on the command line (by field name)
-  into a :class:`Setup`: the full :class:`RunSpec` (env config, DDPG config,
-  seed, epochs), the run directory, and whether it resumes. It refuses a run
+  into a :class:`Setup`: the full :class:`~ddpg_jax.spec.RunSpec` (env config,
+  DDPG config, seed, epochs; built and checked by :mod:`ddpg_jax.spec`), the
+  run directory, and whether it resumes. It refuses a run
   directory that already holds a run (without resume) and a resume whose
   options contradict the stored run; on a CPU-only machine it swaps a Fetch
   run that would take hours for a small one that checks the setup.
@@ -21,7 +22,7 @@ come from (seed, epoch) and everything else from the checkpointed state.
 
 Reading a run directory back (its policy, for evaluation) is :mod:`ddpg_jax.trained`.
 
-Failures a user can fix raise :class:`RunError` with a one-line message.
+Failures a user can fix raise :class:`~ddpg_jax.spec.RunError` with a one-line message.
 """
 
 from __future__ import annotations
@@ -35,7 +36,6 @@ import json
 import math
 import os
 import platform
-import re
 import signal
 import sys
 import threading
@@ -50,21 +50,29 @@ import jax.numpy as jnp
 from ddpg_jax import parallel, resources
 from ddpg_jax import replay as replay_lib
 from ddpg_jax.checkpoint import Checkpointer, abstract_like
-from ddpg_jax.config import DDPGConfig, paper_epochs, preset
-from ddpg_jax.point_env import PointReach
+from ddpg_jax.config import DDPGConfig
 from ddpg_jax.run_logging import MetricsCSV, TensorBoardLog
+from ddpg_jax.spec import (
+    DDPG_FIELDS,
+    POINT_ENV_FIELDS,
+    RUN_FIELDS,
+    RunError,
+    RunSpec,
+    build_spec,
+    check_curriculum,
+    describe_changes,
+    env_field_names,
+    make_env,
+    merge_changes,
+    option_error,
+    option_flag,
+    resumed_spec,
+    spec_after,
+    spec_from_config,
+)
 from ddpg_jax.training import TrainState, env_steps, init_train_state, make_evaluate
 from ddpg_jax.training import make_train_epoch as _make_train_epoch
 
-ENV_NAMES = ("fetch", "point")
-PRESET_NAMES = ("default", "paper")
-DEFAULT_EPOCHS = 100  # the default preset; the paper preset: its 5·10^6 env steps
-# EnvConfig values a preset sets for S2 unless given: the default preset charges
-# each step of obstacle contact (not in the paper; benchmarks/NOTES.md, v8: at
-# equal env steps it cut collisions from 32% to 9%); the paper preset keeps eq. 1/2.
-PRESET_S2_ENV = {"default": {"collision_penalty": 1.0}, "paper": {}}
-POINT_ENV_FIELDS = ("episode_length", "action_cost")  # what the CLI may set on PointReach
-POINT_ENV_DEFAULTS = {"episode_length": 16, "action_cost": 0.0}
 RUN_MARKERS = ("config.json", "metrics.csv", "checkpoints", "tb")
 DEFAULT_JAX_CACHE = "~/.cache/mjx_fetch_her/jax"
 
@@ -80,336 +88,10 @@ SMALL_CPU_BUFFER = 10_000
 EVAL_KEY_STREAM = 0x5EED  # evaluation keys: fold_in(fold_in(PRNGKey(seed), this), epoch)
 
 
-class RunError(Exception):
-    """A problem the user can fix; the message is one line. ``exit_code`` for the CLI."""
-
-    exit_code = 2
-
-
 class NonFiniteError(RunError):
     """A loss turned non-finite: the run stopped without saving the bad state."""
 
     exit_code = 3
-
-
-# ---------------------------------------------------------------- run spec
-
-
-@dataclasses.dataclass(frozen=True)
-class RunSpec:
-    """Everything that determines what a run computes (and must match on resume)."""
-
-    env: str  # "fetch" (MJX Fetch pick-and-place) or "point" (PointReach, for tests)
-    env_config: dict  # every EnvConfig field (fetch) or PointReach keyword (point)
-    ddpg: DDPGConfig
-    preset: str
-    seed: int
-    epochs: int  # total epochs of the run (a resume may raise it)
-    save_buffer: bool  # checkpoints hold the replay buffer
-    # The schedule given: ((epoch, {field: value}), ...), each a set of
-    # RESUME_CHANGEABLE[env] values the run trains with after that epoch
-    # (ascending). env_config holds the values in force: the first
-    # stages_begun stages have moved into it, the rest are to come.
-    curriculum: tuple = ()
-    stages_begun: int = 0
-
-    @property
-    def pending_stages(self) -> tuple:
-        return self.curriculum[self.stages_begun :]
-
-    @property
-    def episode_length(self) -> int:
-        return int(self.env_config["episode_length"])
-
-    @property
-    def has_obstacle(self) -> bool:
-        return self.env == "fetch" and self.env_config["scenario"] == "s2"
-
-    @property
-    def name(self) -> str:
-        if self.env == "fetch":
-            return f"{self.env_config['scenario']}-{self.env_config['reward']}"
-        return self.env
-
-    def to_dict(self) -> dict:
-        values = dataclasses.asdict(self)
-        return json.loads(json.dumps(values))  # tuples -> lists, as config.json holds it
-
-    @classmethod
-    def from_dict(cls, values: Mapping) -> RunSpec:
-        env_config = {
-            k: tuple(v) if isinstance(v, list) else v for k, v in values["env_config"].items()
-        }
-        if values["env"] == "fetch":
-            # A field the run's config.json lacks did not exist when it was
-            # trained: rebuild the env without it, not with today's default.
-            env_config = {**_import_mjx_fetch().config.FIELDS_ADDED_LATER, **env_config}
-        else:
-            env_config = {**POINT_ENV_DEFAULTS, **env_config}
-        ddpg = {k: tuple(v) if isinstance(v, list) else v for k, v in values["ddpg"].items()}
-        return cls(
-            env=values["env"],
-            env_config=env_config,
-            ddpg=DDPGConfig(**ddpg),
-            preset=values["preset"],
-            seed=int(values["seed"]),
-            epochs=int(values["epochs"]),
-            save_buffer=bool(values["save_buffer"]),
-            curriculum=tuple((int(e), dict(v)) for e, v in values.get("curriculum", ())),
-            stages_begun=int(values.get("stages_begun", 0)),
-        )
-
-
-def _import_mjx_fetch():
-    """mjx_fetch, imported on first use (its import silences mujoco.mjx's prints)."""
-    import mjx_fetch
-    import mjx_fetch.rewards
-
-    return mjx_fetch
-
-
-def _env_field_names() -> tuple[str, ...]:
-    mjx_fetch = _import_mjx_fetch()
-    return tuple(f.name for f in dataclasses.fields(mjx_fetch.EnvConfig))
-
-
-DDPG_FIELDS = tuple(f.name for f in dataclasses.fields(DDPGConfig))
-RUN_FIELDS = ("env", "preset", "seed", "epochs", "save_buffer", "curriculum")
-
-
-def _flag(name: str) -> str:
-    return "--" + name.replace("_", "-")
-
-
-def _invalid(error: ValueError, names) -> RunError:
-    """ValueError of a config -> RunError naming the flag of the field it names."""
-    text = str(error)
-    found = [
-        (m.start(), -len(name), name) for name in names if (m := re.search(rf"\b{name}\b", text))
-    ]
-    if found:
-        return RunError(f"{_flag(min(found)[2])}: {text}")
-    return RunError(text)
-
-
-def reward_bounds(env: str, env_config) -> dict:
-    """DDPGConfig reward_min/reward_max from the env's one-step reward range
-    (``env_config``: an EnvConfig or its dict; PointReach's keywords)."""
-    if env == "point":  # -1 when not at the goal, minus action_cost·|a|^2 with |a_i| <= 1
-        cost = env_config.get("action_cost", 0.0) * env_config.get("dim", 2)
-        return {"reward_min": -1.0 - cost, "reward_max": 0.0}
-    if isinstance(env_config, Mapping):
-        env_config = _import_mjx_fetch().EnvConfig(**env_config)
-    low, high = _import_mjx_fetch().rewards.reward_range(env_config)
-    return {
-        "reward_min": low if math.isfinite(low) else None,
-        "reward_max": high if math.isfinite(high) else None,
-    }
-
-
-def build_spec(options: Mapping[str, Any], base: RunSpec | None = None) -> RunSpec:
-    """RunSpec from options by field name (EnvConfig, DDPGConfig and RUN_FIELDS).
-
-    Without ``base``: the preset's values (DDPG, and PRESET_S2_ENV's for an
-    S2 fetch env) with the options on top, reward bounds from the env unless
-    given. With ``base`` (a stored run): its values
-    with the options on top.
-    """
-    env_name = options.get("env", base.env if base else "fetch")
-    if env_name not in ENV_NAMES:
-        raise RunError(f"--env: unknown env {env_name!r}, expected one of {ENV_NAMES}")
-    preset_name = options.get("preset", base.preset if base else "default")
-    if preset_name not in PRESET_NAMES:
-        raise RunError(f"--preset: unknown preset {preset_name!r}, expected one of {PRESET_NAMES}")
-
-    env_fields = _env_field_names() if env_name == "fetch" else POINT_ENV_FIELDS
-    all_env_fields = set(_env_field_names()) | set(POINT_ENV_FIELDS)
-    env_options = {k: v for k, v in options.items() if k in all_env_fields}
-    for name in env_options:
-        if name not in env_fields:
-            other = "fetch" if env_name == "point" else "point"
-            raise RunError(f"{_flag(name)} applies to --env {other} only")
-    same_env = base is not None and base.env == env_name
-    env_values = {**(base.env_config if same_env else {}), **env_options}
-    if base is None and env_name == "fetch" and env_values.get("scenario") == "s2":
-        env_values = {**PRESET_S2_ENV[preset_name], **env_values}
-    if env_name == "fetch":
-        EnvConfig = _import_mjx_fetch().EnvConfig
-        try:
-            env_config = EnvConfig(**env_values)
-        except (ValueError, TypeError) as e:
-            raise _invalid(e, env_fields) from None
-        if unused := env_config.unused_fields(env_options):
-            name, why = next(iter(unused.items()))
-            raise RunError(f"{_flag(name)} changes nothing here: {why}")
-        env_dict = dataclasses.asdict(env_config)
-    else:
-        env_dict = {**POINT_ENV_DEFAULTS, **env_values}
-        length = env_dict["episode_length"]
-        if not isinstance(length, int) or isinstance(length, bool) or length < 1:
-            raise RunError(f"--episode-length must be a positive int, got {length!r}")
-        cost = env_dict["action_cost"]
-        if not isinstance(cost, (int, float)) or not 0 <= cost < math.inf:
-            raise RunError(f"--action-cost must be finite and >= 0, got {cost!r}")
-        env_config = env_dict
-
-    ddpg_options = {k: v for k, v in options.items() if k in DDPG_FIELDS}
-    try:
-        if base is not None:
-            ddpg = dataclasses.replace(base.ddpg, **ddpg_options)
-        else:
-            ddpg = preset(preset_name, **{**reward_bounds(env_name, env_config), **ddpg_options})
-        ddpg.discount(env_dict["episode_length"])
-        ddpg.capacity_episodes(env_dict["episode_length"])
-    except ValueError as e:
-        raise _invalid(e, DDPG_FIELDS) from None
-
-    if "epochs" in options:
-        epochs = options["epochs"]
-    elif base is not None:
-        epochs = base.epochs
-    else:
-        epochs = paper_epochs(ddpg) if preset_name == "paper" else DEFAULT_EPOCHS
-    if not isinstance(epochs, int) or epochs < 1:
-        raise RunError(f"--epochs must be a positive int, got {epochs!r}")
-    seed = options.get("seed", base.seed if base else 0)
-    if not isinstance(seed, int) or not 0 <= seed < 2**32:
-        raise RunError(f"--seed must be an int in [0, 2^32), got {seed!r}")
-    save_buffer = bool(options.get("save_buffer", base.save_buffer if base else False))
-    if "curriculum" in options:
-        curriculum = _check_curriculum(options["curriculum"], env_name, epochs)
-    else:
-        curriculum = base.curriculum if base is not None else ()
-    stages_begun = base.stages_begun if base is not None and curriculum == base.curriculum else 0
-    return RunSpec(
-        env=env_name,
-        env_config=env_dict,
-        ddpg=ddpg,
-        preset=preset_name,
-        seed=seed,
-        epochs=epochs,
-        save_buffer=save_buffer,
-        curriculum=curriculum,
-        stages_begun=stages_begun,
-    )
-
-
-def _check_curriculum(stages, env_name: str, epochs: int) -> tuple:
-    """((epoch, {field: value}), ...) sorted, or a RunError naming what is wrong."""
-    out = []
-    for stage in stages:
-        epoch, values = stage
-        if not isinstance(epoch, int) or isinstance(epoch, bool) or not 1 <= epoch < epochs:
-            raise RunError(
-                f"--curriculum: a stage begins after an epoch in [1, {epochs}) (the run's "
-                f"--epochs is {epochs}), got {epoch!r}"
-            )
-        if not values:
-            raise RunError(f"--curriculum: the stage after epoch {epoch} changes nothing")
-        for name in values:
-            if name not in RESUME_CHANGEABLE[env_name]:
-                raise RunError(
-                    f"--curriculum: a stage of --env {env_name} may set "
-                    f"{_changeable_flags(env_name)}, got {_flag(name)}"
-                )
-        out.append((epoch, dict(values)))
-    out.sort(key=lambda stage: stage[0])
-    if len({e for e, _ in out}) < len(out):
-        raise RunError("--curriculum: two stages begin after the same epoch; merge them")
-    return tuple(out)
-
-
-def spec_differences(
-    stored: RunSpec, requested: RunSpec, ignore=("epochs", "save_buffer")
-) -> list[str]:
-    """'name: stored vs requested' for each field that differs (nested dicts flattened),
-    except the fields named in ``ignore``."""
-
-    def flat(spec: RunSpec) -> dict:
-        out = {}
-        for key, value in spec.to_dict().items():
-            if isinstance(value, dict):
-                out.update(value)  # field names of env and DDPG configs do not collide
-            else:
-                out[key] = value
-        return {k: v for k, v in out.items() if k not in ignore}
-
-    a, b = flat(stored), flat(requested)
-    return [f"{k} {a.get(k)!r} (stored) vs {b.get(k)!r} (requested)" for k in a if a[k] != b.get(k)]
-
-
-# Env fields a resumed run (or a --curriculum stage) may change, per env: e.g.
-# the collision penalty raised once the policy lifts the block. They shape the
-# reward or the spawn, not the observation, the action or what the buffer
-# stores: HER recomputes every sampled reward from the transition's
-# reward_info, so the checkpoint and the buffer stay valid. (PointReach's
-# action cost is the same kind of term: tests drive a curriculum with it.)
-RESUME_CHANGEABLE = {
-    "fetch": ("collision_penalty", "obstacle_clearance"),
-    "point": ("action_cost",),
-}
-
-
-def _changeable_flags(env: str) -> str:
-    return ", ".join(_flag(name) for name in RESUME_CHANGEABLE[env])
-
-
-def resumed_spec(stored: RunSpec, options: Mapping[str, Any]) -> tuple[RunSpec, dict]:
-    """(spec, changes) of a resume: the stored spec with ``options`` on top.
-
-    ``changes`` maps each RESUME_CHANGEABLE[env] field that the options change to
-    (stored, new). The critic's reward bounds follow the env's new reward range
-    when they were the stored env's own (not given as options then or now).
-    Any other difference is a RunError.
-    """
-    requested = build_spec(options, base=stored)
-    changes = {
-        name: (stored.env_config.get(name), requested.env_config.get(name))
-        for name in RESUME_CHANGEABLE[stored.env]
-        if stored.env_config.get(name) != requested.env_config.get(name)
-    }
-    bounds = ("reward_min", "reward_max")
-    if changes and requested.env == stored.env and not any(b in options for b in bounds):
-        old = reward_bounds(stored.env, stored.env_config)
-        if all(getattr(stored.ddpg, b) == old[b] for b in bounds):
-            new = reward_bounds(stored.env, requested.env_config)
-            ddpg = dataclasses.replace(requested.ddpg, **new)
-            requested = dataclasses.replace(requested, ddpg=ddpg)
-            changes.update({b: (old[b], new[b]) for b in bounds if old[b] != new[b]})
-    differences = spec_differences(stored, requested, ignore=("epochs", "save_buffer", *changes))
-    if differences:
-        raise RunError(
-            f"{'; '.join(differences)}: a resume may change only {_changeable_flags(stored.env)} "
-            "(and the epochs); resume without the other options or start a new --run-dir"
-        )
-    return requested, changes
-
-
-def merge_changes(first: dict, then: dict) -> dict:
-    """The changes of two steps in a row: name -> (oldest, newest), none where they meet."""
-    merged = dict(first)
-    for name, (old, new) in then.items():
-        merged[name] = (merged[name][0] if name in merged else old, new)
-    return {name: (old, new) for name, (old, new) in merged.items() if old != new}
-
-
-def spec_after(spec: RunSpec, epoch: int) -> tuple[RunSpec, dict]:
-    """(spec, changes): the spec with the curriculum stages that begin by ``epoch``
-    moved into its env config (the reward bounds follow, as on a resume)."""
-    changes = {}
-    while spec.pending_stages and spec.pending_stages[0][0] <= epoch:
-        begins, values = spec.pending_stages[0]
-        try:
-            spec, step = resumed_spec(spec, values)
-        except RunError as e:
-            raise RunError(f"--curriculum: the stage after epoch {begins}: {e}") from None
-        spec = dataclasses.replace(spec, stages_begun=spec.stages_begun + 1)
-        changes = merge_changes(changes, step)
-    return spec, changes
-
-
-def describe_changes(changes: dict) -> str:
-    return ", ".join(f"{name} {old!r} -> {new!r}" for name, (old, new) in changes.items())
 
 
 def small_cpu_spec(spec: RunSpec) -> RunSpec:
@@ -434,7 +116,7 @@ def _shrunk_flags(options: Mapping[str, Any], spec: RunSpec, small: RunSpec | No
 
     given, shrunk = values(spec), values(small)
     return [
-        f"{_flag(name)} {options[name]}"
+        f"{option_flag(name)} {options[name]}"
         for name in shrunk
         if name in options and given[name] != shrunk[name]
     ]
@@ -526,7 +208,7 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
         raise RunError(
             f"--keep-checkpoints must be a positive int, got {control['keep_checkpoints']!r}"
         )
-    known = set(DDPG_FIELDS) | set(RUN_FIELDS) | set(POINT_ENV_FIELDS) | set(_env_field_names())
+    known = set(DDPG_FIELDS) | set(RUN_FIELDS) | set(POINT_ENV_FIELDS) | set(env_field_names())
     unknown = sorted(set(options) - known)
     if unknown:
         raise RunError(f"unknown options: {', '.join(unknown)}")
@@ -547,7 +229,7 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
         stored, begun = spec_after(stored, _checkpointed_epoch(run_dir, stored))
         if "curriculum" in options:
             epochs = options.get("epochs", stored.epochs)
-            given = _check_curriculum(options["curriculum"], stored.env, epochs)
+            given = check_curriculum(options["curriculum"], stored.env, epochs)
             if given != stored.curriculum:
                 raise RunError(
                     f"--curriculum: {run_dir}'s schedule is part of the run and a resume "
@@ -641,7 +323,7 @@ def _curriculum_notice(spec: RunSpec, changes: dict) -> str | None:
     for begins, values in spec.pending_stages:
         if begins >= spec.epochs:
             notes.append(f"the stage after epoch {begins} is past --epochs {spec.epochs}")
-        elif again := [_flag(name) for name in values if name in changes]:
+        elif again := [option_flag(name) for name in values if name in changes]:
             notes.append(f"the stage after epoch {begins} sets {', '.join(again)} again")
     return f"note (curriculum): {'; '.join(notes)}" if notes else None
 
@@ -672,7 +354,7 @@ def _check_divisible(spec: RunSpec, devices: int) -> None:
     try:
         parallel.check_config(spec.ddpg, devices)
     except ValueError as e:
-        raise _invalid(e, DDPG_FIELDS) from None
+        raise option_error(e, DDPG_FIELDS) from None
 
 
 # ------------------------------------------------------------- training
@@ -773,13 +455,6 @@ def configure_jax_cache(path: str | None) -> None:
             from jax._src import compilation_cache
 
             compilation_cache.reset_cache()
-
-
-def make_env(spec: RunSpec):
-    if spec.env == "point":
-        return PointReach(**spec.env_config)
-    mjx_fetch = _import_mjx_fetch()
-    return mjx_fetch.FetchPickAndPlace(mjx_fetch.EnvConfig(**spec.env_config))
 
 
 def env_sizes(env) -> dict:
@@ -1340,20 +1015,6 @@ def _finish_stage_compile(ahead, events: Events):
 
 
 # ------------------------------------------------ a run read back
-
-
-def spec_from_config(stored, path: Path) -> RunSpec:
-    """The RunSpec of config.json's dict ``stored`` (read from ``path``), each value
-    checked as a new run's; RunError (one line) naming the file otherwise."""
-    try:
-        spec = RunSpec.from_dict(stored["spec"])
-    except (KeyError, TypeError, ValueError, AttributeError) as e:
-        raise RunError(f"{path} does not describe a run: {type(e).__name__}: {e}") from None
-    try:
-        build_spec({}, base=spec)
-    except RunError as e:
-        raise RunError(f"{path} holds an invalid value: {e}") from None
-    return spec
 
 
 def checkpoint_epoch(run_dir: str | Path, epoch: int | None = None) -> int:

@@ -16,17 +16,8 @@ from typing import Any
 
 import jax
 
-from ddpg_jax.run import (
-    DDPG_FIELDS,
-    RunError,
-    RunSpec,
-    check_stored_sizes,
-    checkpoint_epoch,
-    make_env,
-    missing_checkpoint,
-    read_run_config,
-    spec_from_config,
-)
+from ddpg_jax.run import check_stored_sizes, checkpoint_epoch, missing_checkpoint, read_run_config
+from ddpg_jax.spec import DDPG_FIELDS, RunError, RunSpec, make_env, spec_from_config
 from ddpg_jax.training import init_train_state
 
 

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ddpg_jax.run import RunError
+from ddpg_jax.spec import RunError
 
 CAMERA = "workspace"  # the scene XML's fixed camera; it frames the table, arm and lift
 GL_BACKENDS = ("egl", "osmesa")

@@ -63,7 +63,7 @@ def compute_reward(
 def reward_range(config: EnvConfig) -> tuple[float, float]:
     """Bounds (low, high) of one step's reward where they are known, else -inf / +inf.
 
-    The trainer clips critic targets to [low, high] / (1 - gamma) (run.reward_bounds).
+    The trainer clips critic targets to [low, high] / (1 - gamma) (ddpg_jax.spec.reward_bounds).
     """
     if config.reward == "sparse" and config.c3 == 0:
         if config.has_obstacle:

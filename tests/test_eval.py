@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from ddpg_jax import evaluation, resources, trained
-from ddpg_jax import run as run_lib
+from ddpg_jax import spec as spec_lib
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -142,9 +142,9 @@ def test_paper_rows_match_each_case():
 
 
 def test_the_case_column_names_the_s2_shaping_a_run_adds_to_the_paper():
-    s2 = run_lib.build_spec({"scenario": "s2", "collision_penalty": 3.0})
+    s2 = spec_lib.build_spec({"scenario": "s2", "collision_penalty": 3.0})
     assert evaluation.shaping_of(s2) == {"collision_penalty": 3.0, "obstacle_clearance": 0.03}
-    assert evaluation.shaping_of(run_lib.build_spec({"scenario": "s1"})) == {}
+    assert evaluation.shaping_of(spec_lib.build_spec({"scenario": "s1"})) == {}
     record = _record("c3", 0, 90, collision=2) | evaluation.shaping_of(s2)
     assert "| c3 | s2 sparse, C=3, clearance 0.03 m | 5 |" in evaluation.markdown_table([record])
     record |= {"collision_penalty": 0.0, "obstacle_clearance": 0.0}
@@ -472,7 +472,7 @@ def test_config_digest_of_runs_from_before_the_curriculum_is_unchanged():
     """eval.json files written before RunSpec had a curriculum keep grouping with new ones."""
     for name in ("s2-sparse-penalty1-2048envs", "s2-sparse-penalty3-2048envs"):
         run_dir = ROOT / "benchmarks" / "trained" / name
-        spec = run_lib.RunSpec.from_dict(json.loads((run_dir / "config.json").read_text())["spec"])
+        spec = spec_lib.RunSpec.from_dict(json.loads((run_dir / "config.json").read_text())["spec"])
         stored = json.loads((run_dir / "eval.json").read_text())["config_digest"]
         assert evaluation.config_digest(spec) == stored
         scheduled = dataclasses.replace(spec, curriculum=((5, {"collision_penalty": 3.0}),))

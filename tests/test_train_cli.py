@@ -27,6 +27,7 @@ import pytest
 
 from ddpg_jax import resources, trained
 from ddpg_jax import run as run_lib
+from ddpg_jax import spec as spec_lib
 from ddpg_jax.checkpoint import Checkpointer
 from ddpg_jax.config import default_config
 from ddpg_jax.run_logging import TIMING_COLUMNS, read_metrics_csv
@@ -399,7 +400,7 @@ def test_the_first_signal_names_the_checkpoint_a_second_one_would_leave(capsys):
 def test_every_ddpg_config_field_has_a_documented_flag():
     parser = train_cli.build_parser()
     text = parser.format_help()
-    for name in run_lib.DDPG_FIELDS:
+    for name in spec_lib.DDPG_FIELDS:
         assert "--" + name.replace("_", "-") in text, name
     for flag in ("--scenario", "--reward", "--num-envs", "--epochs", "--preset", "--seed",
                  "--run-dir", "--resume", "--save-buffer", "--save-buffer-at-stop", "--eval-episodes", "--episode-length",
@@ -584,7 +585,7 @@ def test_fetch_s2_dense_run_on_cpu_writes_logs_and_a_checkpoint(tmp_path, jax_ca
 
 def stored_s2_run(tmp_path: Path, **options) -> Path:
     """A run directory whose config.json holds an S2 sparse spec (nothing trained)."""
-    spec = run_lib.build_spec({"scenario": "s2", "reward": "sparse", **options})
+    spec = spec_lib.build_spec({"scenario": "s2", "reward": "sparse", **options})
     run_dir = tmp_path / "stored"
     run_dir.mkdir()
     (run_dir / "config.json").write_text(json.dumps({"spec": spec.to_dict()}))
@@ -617,7 +618,7 @@ def test_a_resume_may_change_the_collision_penalty_and_the_spawn_only(tmp_path):
     assert written["resumes"][-1]["changed"] == {
         "collision_penalty": [1.0, 3.0], "reward_min": [-3.0, -5.0]
     }  # fmt: skip
-    assert run_lib.RunSpec.from_dict(written["spec"]) == raised.spec
+    assert spec_lib.RunSpec.from_dict(written["spec"]) == raised.spec
     assert plan().changes == {}  # a second resume without options keeps penalty 3
 
 
@@ -629,23 +630,23 @@ def test_a_resume_keeps_reward_bounds_that_were_given(tmp_path):
 
 
 def test_curriculum_stages_move_into_the_spec_with_the_reward_bounds(tmp_path):
-    spec = run_lib.build_spec({
+    spec = spec_lib.build_spec({
         "scenario": "s2", "epochs": 20,
         "curriculum": [(10, {"collision_penalty": 5.0}),
                        (5, {"collision_penalty": 3.0, "obstacle_clearance": 0.0})],
     })  # fmt: skip
     assert [e for e, _ in spec.curriculum] == [5, 10]  # sorted
-    assert run_lib.RunSpec.from_dict(spec.to_dict()) == spec  # config.json round trip
-    assert run_lib.spec_after(spec, 4) == (spec, {})
-    mid, changes = run_lib.spec_after(spec, 7)
+    assert spec_lib.RunSpec.from_dict(spec.to_dict()) == spec  # config.json round trip
+    assert spec_lib.spec_after(spec, 4) == (spec, {})
+    mid, changes = spec_lib.spec_after(spec, 7)
     assert mid.env_config["collision_penalty"] == 3.0 and mid.env_config["obstacle_clearance"] == 0
     assert mid.ddpg.reward_min == -5.0 and mid.stages_begun == 1
     assert mid.pending_stages == ((10, {"collision_penalty": 5.0}),)
     assert changes == {
         "collision_penalty": (1.0, 3.0), "obstacle_clearance": (0.03, 0.0), "reward_min": (-3.0, -5.0)
     }  # fmt: skip
-    end, changes = run_lib.spec_after(spec, 10)
-    assert end == run_lib.spec_after(mid, 10)[0] and end.pending_stages == ()
+    end, changes = spec_lib.spec_after(spec, 10)
+    assert end == spec_lib.spec_after(mid, 10)[0] and end.pending_stages == ()
     assert end.curriculum == spec.curriculum  # the schedule stays: it is the run's identity
     assert end.ddpg.reward_min == -7.0 and changes["reward_min"] == (-3.0, -7.0)
 
@@ -663,7 +664,7 @@ def test_curriculum_stages_move_into_the_spec_with_the_reward_bounds(tmp_path):
     # Stored runs from before the fields read as without a curriculum.
     stored = spec.to_dict()
     del stored["curriculum"], stored["stages_begun"]
-    assert run_lib.RunSpec.from_dict(stored).curriculum == ()
+    assert spec_lib.RunSpec.from_dict(stored).curriculum == ()
 
 
 def test_a_resume_keeps_the_schedule_and_says_what_it_overrides(tmp_path):
