@@ -42,7 +42,7 @@ from ddpg_jax.training import (  # noqa: E402
 # The learning test's settings with 64 envs and 40 updates a cycle: the smallest
 # budget at which sparse reliably learns PointCarry.
 BASE = dataclasses.replace(TOY_CONFIG, num_envs=64, n_batches=40, replay_strategy="future")
-# One-step reward ranges, for the critic's target clip (as spec.reward_bounds for Fetch).
+# One-step reward ranges, for the critic's target clip (as ddpg_jax.spec.reward_bounds for Fetch).
 BOUNDS = {
     "sparse": {"reward_min": -1.0, "reward_max": 0.0},
     "dense": {"reward_min": None, "reward_max": 0.0},

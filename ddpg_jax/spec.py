@@ -1,18 +1,19 @@
-"""What a run computes: the :class:`RunSpec`, and every rule that makes or changes one.
+"""What a run computes: the :class:`RunSpec`, and the rules that build, resume and stage one.
 
 * :func:`build_spec` turns options by field name (EnvConfig, DDPGConfig and
   RUN_FIELDS) into a spec: the preset's values with the options on top, each
   checked, a bad one named by its command-line flag.
 * :func:`resumed_spec` is a resume's spec: the stored one with the options on
-  top, where only RESUME_CHANGEABLE fields (and the epochs) may change;
-  :func:`spec_after` moves the ``--curriculum`` stages that begin by an epoch
+  top, where only RESUME_CHANGEABLE fields (and the epochs and save_buffer)
+  may change, the critic's reward bounds following the env's; :func:`spec_after` moves the ``--curriculum`` stages that begin by an epoch
   into the env config by the same rule.
 * :func:`spec_from_config` reads a spec back from config.json's dict and checks
   it as a new run's; :func:`make_env` builds the env it describes.
 
 Nothing here reads or writes a run directory. Failures a user can fix raise
-:class:`RunError` with a one-line message; train.py, eval.py and the readers of
-a run directory (:mod:`ddpg_jax.run`, :mod:`ddpg_jax.trained`) raise it too.
+:class:`RunError` with a one-line message, as the rest of the package does
+(run, trained, evaluation, plots, video, reference_eval); train.py and eval.py
+catch it and exit with its ``exit_code``.
 """
 
 from __future__ import annotations

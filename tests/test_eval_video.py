@@ -26,6 +26,7 @@ import pytest
 
 from ddpg_jax import evaluation, reference_eval, trained, video
 from ddpg_jax import run as run_lib
+from ddpg_jax import spec as spec_lib
 from ddpg_jax.checkpoint import Checkpointer
 from ddpg_jax.training import init_train_state
 
@@ -76,7 +77,7 @@ def make_fetch_run(run_dir: Path, **env_options) -> Path:
             **env_options,
         )
     )
-    env = run_lib.make_env(setup.spec)
+    env = spec_lib.make_env(setup.spec)
     run_lib._write_new_config(setup, env)
     ts = init_train_state(jax.random.PRNGKey(0), env, setup.spec.ddpg)
     with Checkpointer(run_dir / "checkpoints") as checkpointer:
