@@ -143,6 +143,9 @@ def _make_learn(env, config: DDPGConfig, devices: parallel.DeviceAxis) -> Callab
 
     ``batch`` is this device's part of the update's transitions (all of them
     without a mesh); gradients are averaged over devices before the steps.
+    A part drawn from a buffer with no valid episode (her.sample_transitions:
+    episode 0's slot, ``valid`` 0) is left out of that mean, and with no valid
+    part anywhere the gradients are zero: the learner never fits an empty slot.
     """
     num_steps = env.episode_length
     critic_loss_fn, actor_loss_fn = make_losses(
@@ -166,9 +169,15 @@ def _make_learn(env, config: DDPGConfig, devices: parallel.DeviceAxis) -> Callab
         (a_loss, a_aux), a_grads = jax.value_and_grad(actor_loss_fn, has_aux=True)(
             devices.local(ts.actor_params), ts.critic_params, normalizer, batch
         )
-        # The one cross-device step of an update: mean gradients (and losses) over devices.
-        (c_grads, a_grads, c_loss, a_loss, c_aux, a_aux) = devices.mean(
-            (c_grads, a_grads, c_loss, a_loss, c_aux, a_aux)
+        # The one cross-device step of an update: mean gradients (and losses) over the
+        # devices whose part holds valid transitions (every draw is valid or none is).
+        has_data = jnp.max(batch["valid"]) > 0
+        parts = devices.sum(has_data.astype(jnp.float32))
+        (c_grads, a_grads, c_loss, a_loss, c_aux, a_aux) = jax.tree.map(
+            lambda x: (devices.sum(jnp.where(has_data, x, 0)) / jnp.maximum(parts, 1)).astype(
+                x.dtype
+            ),
+            (c_grads, a_grads, c_loss, a_loss, c_aux, a_aux),
         )
         c_updates, critic_opt_state = critic_opt.update(
             c_grads, ts.critic_opt_state, ts.critic_params

@@ -11,9 +11,16 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from ddpg_jax import her
 from ddpg_jax.config import DDPGConfig
 from ddpg_jax.point_env import TOY_CONFIG, PointReach
-from ddpg_jax.training import env_steps, init_train_state, make_evaluate, make_train_epoch
+from ddpg_jax.training import (
+    env_steps,
+    init_train_state,
+    make_evaluate,
+    make_train_epoch,
+    make_update,
+)
 
 pytestmark = pytest.mark.slow
 
@@ -171,6 +178,39 @@ def test_unstable_episodes_are_dropped_counted_and_never_poison(unstable_setup):
     evaluate = make_evaluate(env, SMALL, num_episodes=32, num_envs=16)
     result = evaluate(state.actor_params, state.normalizer, jax.random.PRNGKey(0))
     assert result["episodes"] == 32 and 0 <= result["physics_unstable"] <= 1
+
+
+def test_an_empty_buffer_is_never_fitted(unstable_setup):
+    """Draws from a buffer with no valid episode fall on episode 0's slot
+    (valid 0): the update leaves the networks as they were. The same slots
+    marked valid move them, so the check can fail. The slots hold noise, as an
+    all-zero slot gives zero gradients at initialisation whatever the mask."""
+    env, _, state = unstable_setup
+    rng = np.random.default_rng(0)
+    episodes = jax.tree.map(
+        lambda x: jnp.asarray(rng.normal(size=x.shape), x.dtype), state.replay.episodes
+    )
+    update, learner = make_update(env, SMALL), state.replace(replay=None)
+
+    def moved(valid):
+        batch = her.sample_transitions(
+            jax.random.PRNGKey(0),
+            episodes.replace(valid=valid),
+            SMALL.batch_size,
+            strategy="future",
+            future_p=SMALL.future_p,
+            compute_reward=env.compute_reward,
+        )
+        assert np.all(np.asarray(batch["valid"]) == np.max(np.asarray(valid)))
+        after, metrics = update(learner, batch)
+        assert np.isfinite(metrics["loss/critic"])
+        diff = jax.tree.map(
+            lambda a, b: jnp.max(jnp.abs(a - b)), learner.critic_params, after.critic_params
+        )
+        return max(float(d) for d in jax.tree.leaves(diff))
+
+    assert moved(jnp.zeros_like(episodes.valid)) == 0.0
+    assert moved(jnp.ones_like(episodes.valid)) > 0.0
 
 
 def test_nonfinite_losses_are_exposed(unstable_setup):

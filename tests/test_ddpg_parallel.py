@@ -171,6 +171,14 @@ def two_device_checks() -> dict:
     out["update_state_diff"] = diffs
     out["update_metric_diff"] = metric_diffs
     out["update_moved"] = _max_difference(learner.critic_params, ref.critic_params)
+    # Device 0's part marked as drawn from a buffer with no valid episode: left
+    # out of the mean, so the step is the one-device step on device 1's part.
+    half = CONFIG.batch_size // 2
+    masked = dict(batch, valid=batch["valid"].at[:half].set(0.0))
+    one_part, _ = single(learner, jax.tree.map(lambda x: x[half:], batch))
+    both, _ = sharded(replicated, jax.device_put(masked, split))
+    out["masked_part_diff"] = _max_difference(one_part, both)
+    out["masked_part_moved"] = _max_difference(learner.critic_params, both.critic_params)
 
     # Two short epochs over both devices.
     ts = init_sharded_train_state(key, env, CONFIG, mesh)
@@ -256,6 +264,8 @@ def test_two_device_update_equals_the_one_device_update(two_devices):
     assert two_devices["update_moved"] > 1e-4  # the updates did change the parameters
     assert max(two_devices["update_state_diff"]) < 1e-6, two_devices["update_state_diff"]
     assert max(two_devices["update_metric_diff"]) < 1e-5, two_devices["update_metric_diff"]
+    assert two_devices["masked_part_moved"] > 1e-4
+    assert two_devices["masked_part_diff"] < 1e-6, two_devices["masked_part_diff"]
 
 
 def test_two_device_epochs_run_with_replicated_parameters(two_devices):
