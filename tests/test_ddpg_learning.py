@@ -185,7 +185,8 @@ def test_an_empty_buffer_is_never_fitted(unstable_setup):
     (valid 0): the update leaves the networks as they were. The same slots
     marked valid move them, so the check can fail. The slots hold noise, as an
     all-zero slot gives zero gradients at initialisation whatever the mask."""
-    env, _, state = unstable_setup
+    env = unstable_setup[0]
+    state = init_train_state(jax.random.PRNGKey(6), env, SMALL)  # the fixture's is donated
     rng = np.random.default_rng(0)
     episodes = jax.tree.map(
         lambda x: jnp.asarray(rng.normal(size=x.shape), x.dtype), state.replay.episodes
