@@ -88,6 +88,10 @@ ENV_HELP = {
         float,
         "S2: at reset the obstacle's surface at least this far from the grip site (m; 0: anywhere)",
     ),
+    "obstacle_block_clearance": (
+        float,
+        "S2: at reset the obstacle's surface at least this far from the block (m; 0: anywhere)",
+    ),
     "collision_penalty": (
         float,
         "S2, not in the paper: reward -C for each step the obstacle touches the robot (0: off) "
@@ -215,8 +219,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="continue the run in RUN_DIR (or --run-dir) from its last checkpoint; "
         "--epochs sets the new total; besides housekeeping (--time-limit, --save-buffer, "
         "--save-buffer-at-stop, --keep-checkpoints, --jax-cache-dir, --devices), only "
-        "--collision-penalty and --obstacle-clearance may change (a curriculum; --env "
-        "point: --action-cost)",
+        "--collision-penalty, --obstacle-clearance and --obstacle-block-clearance may change "
+        "(a curriculum; --env point: --action-cost)",
     )
     run.add_argument(
         "--curriculum",
@@ -224,7 +228,8 @@ def build_parser() -> argparse.ArgumentParser:
         type=parse_stage,
         metavar="EPOCH:NAME=VALUE[,NAME=VALUE]",
         help="after epoch EPOCH, train on with these --collision-penalty / "
-        "--obstacle-clearance values (--env point: --action-cost), e.g. "
+        "--obstacle-clearance / --obstacle-block-clearance values (--env point: "
+        "--action-cost), e.g. "
         "25:collision-penalty=3,obstacle-clearance=0.03 (repeatable; the state and the "
         "buffer carry on, the epoch compiles again) [none]",
     )

@@ -260,7 +260,7 @@ SHAPING_FIELDS = RESUME_CHANGEABLE["fetch"]
 
 
 def shaping_of(spec: RunSpec) -> dict:
-    """The S2 run's collision penalty and spawn clearance; {} for other runs."""
+    """The S2 run's collision penalty and spawn clearances; {} for other runs."""
     if not spec.has_obstacle:
         return {}
     return {name: spec.env_config[name] for name in SHAPING_FIELDS}
@@ -283,6 +283,8 @@ def config_digest(spec: RunSpec) -> str:
         values.pop(key, None)
     if not values["curriculum"]:
         del values["curriculum"]  # as before the field: earlier runs keep their digest
+    if values["env_config"].get("obstacle_block_clearance") == 0.0:
+        del values["env_config"]["obstacle_block_clearance"]  # the same: 0, as before it
     return hashlib.sha256(json.dumps(values, sort_keys=True).encode()).hexdigest()[:12]
 
 
@@ -488,7 +490,8 @@ def seed_summaries(records: Sequence[dict]) -> list[dict]:
 
 
 def _case_text(record: dict) -> str:
-    """The case, with the S2 shaping the record holds: "s2 sparse, C=3, clearance 0.03 m"."""
+    """The case, with the S2 shaping the record holds: "s2 sparse, C=3, clearance 0.03 m"
+    (and ", block clearance 0.03 m" where the record has one)."""
     if not record["scenario"]:
         return record["env"]
     parts = [f"{record['scenario']} {record['reward']}"]
@@ -496,6 +499,8 @@ def _case_text(record: dict) -> str:
         parts.append(f"C={record['collision_penalty']:g}")
     if record.get("obstacle_clearance") is not None:
         parts.append(f"clearance {record['obstacle_clearance']:g} m")
+    if record.get("obstacle_block_clearance"):
+        parts.append(f"block clearance {record['obstacle_block_clearance']:g} m")
     return ", ".join(parts)
 
 

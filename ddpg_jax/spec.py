@@ -296,7 +296,7 @@ def spec_differences(
 # reward_info, so the checkpoint and the buffer stay valid. (PointReach's
 # action cost is the same kind of term: tests drive a curriculum with it.)
 RESUME_CHANGEABLE = {
-    "fetch": ("collision_penalty", "obstacle_clearance"),
+    "fetch": ("collision_penalty", "obstacle_clearance", "obstacle_block_clearance"),
     "point": ("action_cost",),
 }
 

@@ -21,6 +21,7 @@ OBSTACLE_ONLY_FIELDS = (
     "obstacle_z_range",
     "obstacle_speed_range",
     "obstacle_clearance",
+    "obstacle_block_clearance",
     "obstacle_radius",
 )
 DENSE_ONLY_FIELDS = ("c1", "c2", "dense_obstacle_term")
@@ -77,6 +78,11 @@ class EnvConfig:
     # gripper); 0.03 m leaves none, and the expert's collision rate moves
     # from 38.4% to 36.6% (expert_rates.py, 1024 episodes).
     obstacle_clearance: float = 0.03
+    # And at least this far from the block's box. 0: the obstacle may start
+    # overlapping the block (2.84% of resets with the clearance above alone;
+    # 1.03% of episodes have the block pushed over 1 cm in three zero-action
+    # steps, spawn_contacts.py): a "failed to reach" no policy can avoid.
+    obstacle_block_clearance: float = 0.03
     obstacle_radius: float | None = None  # sphere radius; None keeps the XML's 0.03
 
     # Physics. control_dt / timestep substeps per action. The defaults are the
@@ -117,6 +123,7 @@ class EnvConfig:
             "collision_penalty",
             "block_min_gripper_distance",
             "obstacle_clearance",
+            "obstacle_block_clearance",
         ):
             value = getattr(self, name)
             if not _finite(value) or value < 0:
@@ -221,6 +228,7 @@ FIELDS_ADDED_LATER = {
     "max_contact_points": None,
     "collision_penalty": 0.0,
     "obstacle_clearance": 0.0,
+    "obstacle_block_clearance": 0.0,
 }
 
 # Named physics settings (EnvConfig overrides, each relative to the XML's)

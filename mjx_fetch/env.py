@@ -136,12 +136,29 @@ class FetchPickAndPlace:
         self._mocap_obstacle = int(m.body_mocapid[body("obstacle")])
         self._obstacle_geom = m.geom("obstacle").id
         self.obstacle_radius = float(m.geom_size[self._obstacle_geom, 0])
+        self._block_half_size = np.asarray(m.geom_size[m.geom("object0").id], np.float32)
         clearance = config.obstacle_clearance + self.obstacle_radius
         if config.has_obstacle and clearance >= config.obstacle_y_half_span:
             # Beyond this, no obstacle position of the sweep may be far enough.
             raise ValueError(
                 f"obstacle_clearance={config.obstacle_clearance} plus the obstacle radius "
                 f"{self.obstacle_radius} must be below obstacle_y_half_span="
+                f"{config.obstacle_y_half_span}"
+            )
+        block_clearance = (
+            config.obstacle_block_clearance + self.obstacle_radius + float(self._block_half_size[1])
+        )
+        if (
+            config.has_obstacle
+            and config.obstacle_block_clearance > 0
+            and clearance + block_clearance >= config.obstacle_y_half_span
+        ):
+            # The y bands the two clearances rule out must leave some y free.
+            raise ValueError(
+                f"obstacle_clearance={config.obstacle_clearance} plus "
+                f"obstacle_block_clearance={config.obstacle_block_clearance}, twice the "
+                f"obstacle radius {self.obstacle_radius} and the block's half size "
+                f"{float(self._block_half_size[1])} must be below obstacle_y_half_span="
                 f"{config.obstacle_y_half_span}"
             )
         robot_geoms = np.zeros(m.ngeom, dtype=bool)
@@ -194,7 +211,7 @@ class FetchPickAndPlace:
         ``goal`` (3,); ``key`` samples the obstacle. Used for parity with the reference."""
         block_xy = jnp.asarray(block_xy, jnp.float32)
         goal = jnp.asarray(goal, jnp.float32)
-        obstacle = self._sample_obstacle(key)
+        obstacle = self._sample_obstacle(key, block_xy)
         d0 = self._data0
         qpos = d0.qpos.at[self._block_qadr : self._block_qadr + 2].set(block_xy)
         mocap_pos = (
@@ -284,7 +301,10 @@ class FetchPickAndPlace:
         y0, span = float(self.initial_gripper_pos[1]), self.config.obstacle_y_half_span
         return y0 - span, y0 + span
 
-    def _sample_obstacle(self, key):
+    def _sample_obstacle(self, key, block_xy):
+        """S2: start, speed and direction; the start redrawn until its surface is
+        ``obstacle_clearance`` from the grip site and ``obstacle_block_clearance``
+        from the block (resting at ``block_xy``). S1: parked, still."""
         g = jnp.asarray(self.initial_gripper_pos, jnp.float32)
         if not self.config.has_obstacle:
             pos = g.at[2].set(PARKED_OBSTACLE_Z)
@@ -300,11 +320,22 @@ class FetchPickAndPlace:
             return jnp.stack([x, y, z])
 
         pos = draw(kx, ky, kz)
-        if c.obstacle_clearance > 0:  # static: clearance 0 draws exactly as before the option
+        block = jnp.concatenate(
+            [jnp.asarray(block_xy, jnp.float32), jnp.array([self.height_offset])]
+        )
+        # Static: clearances 0 draw exactly as before the options.
+        if c.obstacle_clearance > 0 or c.obstacle_block_clearance > 0:
 
             def too_close(carry):
                 _, p = carry
-                return jnp.linalg.norm(p - g) - self.obstacle_radius < c.obstacle_clearance
+                near = jnp.zeros((), bool)
+                if c.obstacle_clearance > 0:
+                    near |= jnp.linalg.norm(p - g) - self.obstacle_radius < c.obstacle_clearance
+                if c.obstacle_block_clearance > 0:  # the gap to the box's surface
+                    outside = jnp.maximum(jnp.abs(p - block) - self._block_half_size, 0.0)
+                    gap = jnp.linalg.norm(outside) - self.obstacle_radius
+                    near |= gap < c.obstacle_block_clearance
+                return near
 
             def redraw(carry):
                 k, _ = carry

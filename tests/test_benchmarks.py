@@ -311,10 +311,14 @@ def test_spawn_contacts_summarises_hand_built_episodes():
     collided = np.zeros((4, 4))  # (steps + 1, E): reset, then 3 steps
     collided[1:, 0] = 1.0  # in contact from step 1
     collided[3:, 1] = 1.0  # reaches the obstacle at step 3
-    s = summarise(collided, np.array([-0.01, 0.015, 0.2, 0.0]))
+    block = np.zeros((4, 4, 3))
+    block[2:, 0, 1] = 0.05  # pushed 5 cm at step 2
+    block[3, 2, 2] = 0.005  # settles 5 mm: not a push
+    s = summarise(collided, np.array([-0.01, 0.015, 0.2, 0.0]), block)
     assert s["episodes"] == 4
     assert s["collided_after_step"] == [0.25, 0.25, 0.5]
     assert s["spawn_r_o_at_most_0"] == 0.5 and s["spawn_r_o_below_0.02"] == 0.75
+    assert s["block_moved_over_1cm"] == 0.25
 
 
 def test_policy_motion_summarises_hand_built_episodes():

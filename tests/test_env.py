@@ -95,7 +95,7 @@ def test_reset_distributions_within_ranges(s2):
     keys = jax.random.split(jax.random.PRNGKey(7), 4000)
     block = np.asarray(jax.vmap(env._sample_block_xy)(keys))
     goal = np.asarray(jax.vmap(env._sample_goal)(keys))
-    obstacle = jax.vmap(env._sample_obstacle)(keys)
+    obstacle = jax.vmap(env._sample_obstacle)(keys, jnp.asarray(block))
     g = env.initial_gripper_pos
     assert (np.abs(block - g[:2]) <= c.obj_range + 1e-6).all()
     assert (np.linalg.norm(block - g[:2], axis=1) >= c.block_min_gripper_distance).all()
@@ -118,13 +118,21 @@ def test_reset_distributions_within_ranges(s2):
     np.testing.assert_allclose(np.linalg.norm(ag[:, :2] - g[:2], axis=1) >= 0.1, True)
 
 
-def test_obstacle_clearance_redraws_spawns_near_the_gripper():
-    env = FetchPickAndPlace(EnvConfig(scenario="s2", obstacle_clearance=0.1))
+def _block_gap(env, pos, block_xy):
+    """numpy: distance from each obstacle's surface to the resting block's box."""
+    block = np.concatenate([block_xy, np.full((len(block_xy), 1), env.height_offset)], axis=1)
+    outside = np.maximum(np.abs(pos - block) - env._block_half_size, 0.0)
+    return np.linalg.norm(outside, axis=1) - env.obstacle_radius
+
+
+def test_obstacle_clearances_redraw_spawns_near_the_gripper_and_the_block():
+    base = EnvConfig(scenario="s2", obstacle_clearance=0.1, obstacle_block_clearance=0.0)
+    env = FetchPickAndPlace(base)
     g = env.initial_gripper_pos
-    obstacle = jax.jit(jax.vmap(env._sample_obstacle))(
-        jax.random.split(jax.random.PRNGKey(7), 4000)
-    )
-    pos = np.asarray(obstacle["pos"])
+    keys = jax.random.split(jax.random.PRNGKey(7), 4000)
+    block_xy = jax.jit(jax.vmap(env._sample_block_xy))(keys)
+    sample = lambda e: np.asarray(jax.jit(jax.vmap(e._sample_obstacle))(keys, block_xy)["pos"])
+    pos = sample(env)
     clearance = np.linalg.norm(pos - g, axis=1) - env.obstacle_radius
     assert clearance.min() >= 0.1
     c = env.config  # still inside the sampling ranges
@@ -132,16 +140,29 @@ def test_obstacle_clearance_redraws_spawns_near_the_gripper():
     assert (np.abs(pos[:, 0] - g[0]) <= c.obstacle_x_range + 1e-6).all()
     assert ((pos[:, 1] >= lo) & (pos[:, 1] <= hi)).all()
     assert ((pos[:, 2] >= c.obstacle_z_range[0]) & (pos[:, 2] <= c.obstacle_z_range[1])).all()
-    # No clearance draws exactly what it drew before the option.
-    keys = jax.random.split(jax.random.PRNGKey(7), 4000)
-    default = FetchPickAndPlace(EnvConfig(scenario="s2", obstacle_clearance=0.0))
+    # The grip-site clearance alone leaves starts overlapping the block (~3%)...
+    gap = _block_gap(env, pos, np.asarray(block_xy))
+    assert (gap < 0).sum() > 40, (gap < 0).sum()
+    # ...which the block clearance redraws, keeping the grip site's, and changing
+    # no draw that was already clear of both.
+    both = sample(FetchPickAndPlace(base.replace(obstacle_block_clearance=0.03)))
+    assert _block_gap(env, both, np.asarray(block_xy)).min() >= 0.03
+    assert (np.linalg.norm(both - g, axis=1) - env.obstacle_radius).min() >= 0.1
+    clear = gap >= 0.03
+    np.testing.assert_array_equal(both[clear], pos[clear])
+    assert not np.allclose(both[~clear], pos[~clear])
+    # No clearance draws exactly what it drew before the options.
+    default = FetchPickAndPlace(base.replace(obstacle_clearance=0.0))
     kx, ky, kz = jax.random.split(keys[0], 5)[:3]
     x = g[0] + jax.random.uniform(kx, minval=-c.obstacle_x_range, maxval=c.obstacle_x_range)
     y = jax.random.uniform(ky, minval=lo, maxval=hi)
     z = jax.random.uniform(kz, minval=c.obstacle_z_range[0], maxval=c.obstacle_z_range[1])
-    np.testing.assert_array_equal(default._sample_obstacle(keys[0])["pos"], jnp.stack([x, y, z]))
+    drawn = default._sample_obstacle(keys[0], block_xy[0])["pos"]
+    np.testing.assert_array_equal(drawn, jnp.stack([x, y, z]))
     with pytest.raises(ValueError, match="obstacle_clearance"):
         FetchPickAndPlace(EnvConfig(scenario="s2", obstacle_clearance=0.3))
+    with pytest.raises(ValueError, match="obstacle_block_clearance=0.1.*must be below"):
+        FetchPickAndPlace(base.replace(obstacle_block_clearance=0.1))
 
 
 def test_reward_function_against_hand_computed_values():
@@ -444,5 +465,9 @@ def test_unused_fields_are_those_the_task_never_reads_set_off_their_default():
     unused = s1_sparse.unused_fields(["collision_penalty", "c1", "obstacle_clearance", "c3"])
     assert sorted(unused) == ["c1", "collision_penalty"]  # clearance: its default; c3 is read
     assert "no obstacle" in unused["collision_penalty"] and "eq. 2" in unused["c1"]
+    s1_block = EnvConfig(scenario="s1", obstacle_block_clearance=0.05)
+    assert list(s1_block.unused_fields(["obstacle_block_clearance"])) == [
+        "obstacle_block_clearance"
+    ]
     s2_dense = EnvConfig(scenario="s2", reward="dense", collision_penalty=1.0, c1=2.0)
     assert s2_dense.unused_fields(["collision_penalty", "c1", "c2"]) == {}
