@@ -67,14 +67,27 @@ def replay_in_mjx(reset_to: Callable, step: Callable, ref: dict, key) -> np.ndar
 
 def parity_errors(ref: dict, mjx_obs: np.ndarray) -> dict:
     """Max gripper error over all steps; max block error while the reference
-    holds the block above the table; steps held (min over placements)."""
+    holds the block above the table; steps held (min over placements).
+
+    Velocities (the observation's, x dt, in m or rad per control step): the
+    max error of the grip site's (obs 20:23) and the fingers' (23:25) over
+    all steps, of the block's relative to the gripper (14:17) while held, with
+    the reference's largest grip-site speed component for scale.
+    """
     ref_obs = ref["observation"]
     grip = np.linalg.norm(ref_obs[..., 0:3] - mjx_obs[..., 0:3], axis=-1)
     held = ref_obs[..., 5] > ref["height"] + 0.01
     block = np.linalg.norm(ref_obs[..., 3:6] - mjx_obs[..., 3:6], axis=-1)
+    vel_error = np.abs(ref_obs - mjx_obs)
     return {
         "gripper_max": float(grip.max()),
         "block_held_max": float(block[held].max()) if held.any() else float("nan"),
         "steps_held": int(held.sum(axis=1).min()),
         "reset_obs_max": float(np.abs(mjx_obs[:, 0, :14] - ref_obs[:, 0, :14]).max()),
+        "grip_velp_max": float(vel_error[..., 20:23].max()),
+        "grip_velp_ref_max": float(np.abs(ref_obs[..., 20:23]).max()),
+        "finger_vel_max": float(vel_error[..., 23:25].max()),
+        "block_velp_held_max": (
+            float(vel_error[..., 14:17][held].max()) if held.any() else float("nan")
+        ),
     }

@@ -38,3 +38,14 @@ def test_block_follows_the_reference_within_2cm_while_held(errors):
 def test_observation_layout_matches_the_reference(errors):
     # At reset both sides see the same scene: positions, fingers, block pose.
     assert errors["reset_obs_max"] < 2e-3, errors
+
+
+def test_velocity_observations_follow_the_reference(errors):
+    # The reference's gripper moves up to 0.027 m a step along one axis.
+    assert errors["grip_velp_ref_max"] > 0.02, "precondition: the expert moves fast"
+    # Measured on the default physics: 0.0040, 0.0023 and 0.0009 per step. The
+    # grip site's velocity without its x dt would be 0.58 off, and the block's
+    # taken absolute rather than relative to the gripper 0.024 off while held.
+    assert errors["grip_velp_max"] < 0.006, errors
+    assert errors["finger_vel_max"] < 0.005, errors
+    assert errors["block_velp_held_max"] < 0.002, errors
