@@ -13,6 +13,7 @@ worker processes.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import multiprocessing
 import os
@@ -117,6 +118,14 @@ def main(argv=None):
         help="S2 spawn clearances (EnvConfig.obstacle_clearance, m) to try with each of the above",
     )
     p.add_argument(
+        "--obstacle-block-clearance",
+        type=float,
+        nargs="+",
+        default=[EnvConfig.obstacle_block_clearance],
+        help="S2 spawn clearances from the block (EnvConfig.obstacle_block_clearance, m) to try "
+        "with each of the above",
+    )
+    p.add_argument(
         "--timestep", type=float, help="physics timestep override (s), as EnvConfig.timestep"
     )
     p.add_argument(
@@ -134,20 +143,30 @@ def main(argv=None):
     if not args.skip_s1:
         rows.append(mjx_rates(EnvConfig(scenario="s1", **physics), args.episodes, args.seed))
         print(rows[-1], flush=True)
-    for z in args.obstacle_z or [EnvConfig.obstacle_z_range]:
-        for radius in args.obstacle_radius:
-            for clearance in args.obstacle_clearance:
-                cfg = EnvConfig(
-                    scenario="s2",
-                    obstacle_z_range=tuple(z),
-                    obstacle_radius=radius,
-                    obstacle_clearance=clearance,
-                    **physics,
-                )
-                row = mjx_rates(cfg, args.episodes, args.seed)
-                row.update(obstacle_z=cfg.obstacle_z_range, radius=radius, clearance=clearance)
-                rows.append(row)
-                print(rows[-1], flush=True)
+    s2_settings = itertools.product(
+        args.obstacle_z or [EnvConfig.obstacle_z_range],
+        args.obstacle_radius,
+        args.obstacle_clearance,
+        args.obstacle_block_clearance,
+    )
+    for z, radius, clearance, block_clearance in s2_settings:
+        cfg = EnvConfig(
+            scenario="s2",
+            obstacle_z_range=tuple(z),
+            obstacle_radius=radius,
+            obstacle_clearance=clearance,
+            obstacle_block_clearance=block_clearance,
+            **physics,
+        )
+        row = mjx_rates(cfg, args.episodes, args.seed)
+        row.update(
+            obstacle_z=cfg.obstacle_z_range,
+            radius=radius,
+            clearance=clearance,
+            block_clearance=block_clearance,
+        )
+        rows.append(row)
+        print(rows[-1], flush=True)
     if args.reference_episodes > 0:
         rows.append(reference_rate(args.reference_episodes, args.workers))
         print(rows[-1], flush=True)
@@ -160,7 +179,8 @@ def main(argv=None):
         col = f"{100 * r['collided']:.1f}" if "collided" in r else "-"
         fail = f"{100 * r['failed_to_reach']:.1f}" if "failed_to_reach" in r else "-"
         extra = (
-            f" (z {r['obstacle_z']}, r {r['radius']}, clearance {r['clearance']})"
+            f" (z {r['obstacle_z']}, r {r['radius']}, clearance {r['clearance']}, "
+            f"block clearance {r['block_clearance']})"
             if "obstacle_z" in r
             else ""
         )

@@ -82,7 +82,10 @@ class EnvConfig:
     # overlapping the block (2.84% of resets with the clearance above alone;
     # 1.03% of episodes have the block pushed over 1 cm in three zero-action
     # steps, spawn_contacts.py): a "failed to reach" no policy can avoid.
-    obstacle_block_clearance: float = 0.03
+    # 0.015 m is more than the obstacle travels in a control step (0.3 m/s x
+    # 0.04 s) and leaves no such push; the expert's collision rate moves from
+    # 36.9% to 35.1% (0.03 m: 33.6%; expert_rates.py, 1024 episodes).
+    obstacle_block_clearance: float = 0.015
     obstacle_radius: float | None = None  # sphere radius; None keeps the XML's 0.03
 
     # Physics. control_dt / timestep substeps per action. The defaults are the

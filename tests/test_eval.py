@@ -146,11 +146,11 @@ def test_the_case_column_names_the_s2_shaping_a_run_adds_to_the_paper():
     assert evaluation.shaping_of(s2) == {
         "collision_penalty": 3.0,
         "obstacle_clearance": 0.03,
-        "obstacle_block_clearance": 0.03,
+        "obstacle_block_clearance": 0.015,
     }
     assert evaluation.shaping_of(spec_lib.build_spec({"scenario": "s1"})) == {}
     record = _record("c3", 0, 90, collision=2) | evaluation.shaping_of(s2)
-    case = "s2 sparse, C=3, clearance 0.03 m, block clearance 0.03 m"
+    case = "s2 sparse, C=3, clearance 0.03 m, block clearance 0.015 m"
     assert f"| c3 | {case} | 5 |" in evaluation.markdown_table([record])
     record |= {"collision_penalty": 0.0, "obstacle_clearance": 0.0, "obstacle_block_clearance": 0}
     assert "| c3 | s2 sparse, clearance 0 m | 5 |" in evaluation.markdown_table([record])
