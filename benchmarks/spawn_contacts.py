@@ -57,7 +57,14 @@ def zero_controller(env):
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--clearances", type=float, nargs="+", default=[0.0, 0.03, 0.05])
-    p.add_argument("--block-clearances", type=float, nargs="+", default=[0.0])
+    p.add_argument(
+        "--block-clearances",
+        type=float,
+        nargs="+",
+        default=[0.0],
+        help="EnvConfig.obstacle_block_clearance values (m) to pair with each clearance "
+        "[0: the spawn of runs stored before the option]",
+    )
     p.add_argument("--episodes", type=int, default=1024)
     p.add_argument("--steps", type=int, default=3)
     p.add_argument("--seed", type=int, default=7)
