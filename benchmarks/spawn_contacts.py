@@ -21,6 +21,7 @@ later in that step might be dodged).
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import sys
@@ -80,28 +81,27 @@ def main(argv=None):
         return m["collided"], m["obstacle_distance"], state.obs["achieved_goal"]
 
     rows = []
-    for clearance in args.clearances:
-        for block_clearance in args.block_clearances:
-            try:
-                config = EnvConfig(
-                    scenario="s2",
-                    obstacle_clearance=clearance,
-                    obstacle_block_clearance=block_clearance,
-                    episode_length=args.steps,
-                )
-                env = FetchPickAndPlace(config)
-            except ValueError as e:
-                p.error(str(e))
-            collided, r_o, block = record_episodes(
-                env, zero_controller(env), args.episodes, args.seed, frame
+    for clearance, block_clearance in itertools.product(args.clearances, args.block_clearances):
+        try:
+            config = EnvConfig(
+                scenario="s2",
+                obstacle_clearance=clearance,
+                obstacle_block_clearance=block_clearance,
+                episode_length=args.steps,
             )
-            row = {
-                "obstacle_clearance": clearance,
-                "obstacle_block_clearance": block_clearance,
-                **summarise(collided, r_o[0], block),
-            }
-            rows.append(row)
-            print(json.dumps(row), flush=True)
+            env = FetchPickAndPlace(config)
+        except ValueError as e:
+            p.error(str(e))
+        collided, r_o, block = record_episodes(
+            env, zero_controller(env), args.episodes, args.seed, frame
+        )
+        row = {
+            "obstacle_clearance": clearance,
+            "obstacle_block_clearance": block_clearance,
+            **summarise(collided, r_o[0], block),
+        }
+        rows.append(row)
+        print(json.dumps(row), flush=True)
 
     print(
         "\n| obstacle_clearance | obstacle_block_clearance | "

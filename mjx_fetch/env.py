@@ -137,29 +137,21 @@ class FetchPickAndPlace:
         self._obstacle_geom = m.geom("obstacle").id
         self.obstacle_radius = float(m.geom_size[self._obstacle_geom, 0])
         self._block_half_size = np.asarray(m.geom_size[m.geom("object0").id], np.float32)
-        clearance = config.obstacle_clearance + self.obstacle_radius
-        if config.has_obstacle and clearance >= config.obstacle_y_half_span:
-            # Beyond this, no obstacle position of the sweep may be far enough.
-            raise ValueError(
-                f"obstacle_clearance={config.obstacle_clearance} plus the obstacle radius "
-                f"{self.obstacle_radius} must be below obstacle_y_half_span="
-                f"{config.obstacle_y_half_span}"
+        # The y bands the clearances rule out (the grip site's, and the block's
+        # when set) must leave some y of the sweep free.
+        band = config.obstacle_clearance + self.obstacle_radius
+        terms = f"obstacle_clearance={config.obstacle_clearance} plus the obstacle radius"
+        terms += f" {self.obstacle_radius}"
+        if config.obstacle_block_clearance > 0:
+            half = float(self._block_half_size[1])
+            band += config.obstacle_block_clearance + self.obstacle_radius + half
+            terms += (
+                f", obstacle_block_clearance={config.obstacle_block_clearance}, the radius "
+                f"again and the block's half size {half:g}"
             )
-        block_clearance = (
-            config.obstacle_block_clearance + self.obstacle_radius + float(self._block_half_size[1])
-        )
-        if (
-            config.has_obstacle
-            and config.obstacle_block_clearance > 0
-            and clearance + block_clearance >= config.obstacle_y_half_span
-        ):
-            # The y bands the two clearances rule out must leave some y free.
+        if config.has_obstacle and band >= config.obstacle_y_half_span:
             raise ValueError(
-                f"obstacle_clearance={config.obstacle_clearance} plus "
-                f"obstacle_block_clearance={config.obstacle_block_clearance}, twice the "
-                f"obstacle radius {self.obstacle_radius} and the block's half size "
-                f"{float(self._block_half_size[1])} must be below obstacle_y_half_span="
-                f"{config.obstacle_y_half_span}"
+                f"{terms} must be below obstacle_y_half_span={config.obstacle_y_half_span}"
             )
         robot_geoms = np.zeros(m.ngeom, dtype=bool)
         robot_geoms[[m.geom(g).id for g in ROBOT_GEOMS]] = True
@@ -320,9 +312,6 @@ class FetchPickAndPlace:
             return jnp.stack([x, y, z])
 
         pos = draw(kx, ky, kz)
-        block = jnp.concatenate(
-            [jnp.asarray(block_xy, jnp.float32), jnp.array([self.height_offset])]
-        )
         # Static: clearances 0 draw exactly as before the options.
         if c.obstacle_clearance > 0 or c.obstacle_block_clearance > 0:
 
@@ -331,7 +320,8 @@ class FetchPickAndPlace:
                 near = jnp.zeros((), bool)
                 if c.obstacle_clearance > 0:
                     near |= jnp.linalg.norm(p - g) - self.obstacle_radius < c.obstacle_clearance
-                if c.obstacle_block_clearance > 0:  # the gap to the box's surface
+                if c.obstacle_block_clearance > 0:  # the gap to the resting box's surface
+                    block = jnp.append(jnp.asarray(block_xy, jnp.float32), self.height_offset)
                     outside = jnp.maximum(jnp.abs(p - block) - self._block_half_size, 0.0)
                     gap = jnp.linalg.norm(outside) - self.obstacle_radius
                     near |= gap < c.obstacle_block_clearance

@@ -78,16 +78,16 @@ def parity_errors(ref: dict, mjx_obs: np.ndarray) -> dict:
     grip = np.linalg.norm(ref_obs[..., 0:3] - mjx_obs[..., 0:3], axis=-1)
     held = ref_obs[..., 5] > ref["height"] + 0.01
     block = np.linalg.norm(ref_obs[..., 3:6] - mjx_obs[..., 3:6], axis=-1)
-    vel_error = np.abs(ref_obs - mjx_obs)
+    error = np.abs(ref_obs - mjx_obs)
     return {
         "gripper_max": float(grip.max()),
         "block_held_max": float(block[held].max()) if held.any() else float("nan"),
         "steps_held": int(held.sum(axis=1).min()),
-        "reset_obs_max": float(np.abs(mjx_obs[:, 0, :14] - ref_obs[:, 0, :14]).max()),
-        "grip_velp_max": float(vel_error[..., 20:23].max()),
+        "reset_obs_max": float(error[:, 0, :14].max()),
+        "grip_velp_max": float(error[..., 20:23].max()),
         "grip_velp_ref_max": float(np.abs(ref_obs[..., 20:23]).max()),
-        "finger_vel_max": float(vel_error[..., 23:25].max()),
+        "finger_vel_max": float(error[..., 23:25].max()),
         "block_velp_held_max": (
-            float(vel_error[..., 14:17][held].max()) if held.any() else float("nan")
+            float(error[..., 14:17][held].max()) if held.any() else float("nan")
         ),
     }
