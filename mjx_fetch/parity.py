@@ -71,8 +71,9 @@ def parity_errors(ref: dict, mjx_obs: np.ndarray) -> dict:
 
     Velocities (the observation's, x dt, in m or rad per control step): the
     max error of the grip site's (obs 20:23) and the fingers' (23:25) over
-    all steps, of the block's relative to the gripper (14:17) while held, with
-    the reference's largest grip-site speed component for scale.
+    all steps, of the block's relative to the gripper (14:17) while held, of
+    the block's angular velocity (17:20) over all steps, with the reference's
+    largest grip-site and block-spin components for scale.
     """
     ref_obs = ref["observation"]
     grip = np.linalg.norm(ref_obs[..., 0:3] - mjx_obs[..., 0:3], axis=-1)
@@ -90,4 +91,6 @@ def parity_errors(ref: dict, mjx_obs: np.ndarray) -> dict:
         "block_velp_held_max": (
             float(error[..., 14:17][held].max()) if held.any() else float("nan")
         ),
+        "block_velr_max": float(error[..., 17:20].max()),
+        "block_velr_ref_max": float(np.abs(ref_obs[..., 17:20]).max()),
     }
