@@ -25,6 +25,10 @@ OBSTACLE_ONLY_FIELDS = (
     "obstacle_radius",
 )
 DENSE_ONLY_FIELDS = ("c1", "c2", "dense_obstacle_term")
+# The scene file's sizes that the spawn check needs before a model is built
+# (FetchPickAndPlace checks that its model has them).
+XML_OBSTACLE_RADIUS = 0.03
+XML_BLOCK_HALF_SIZE = 0.025
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,7 +90,7 @@ class EnvConfig:
     # 0.04 s) and leaves no such push; the expert's collision rate moves from
     # 36.9% to 35.1% (0.03 m: 33.6%; expert_rates.py, 1024 episodes).
     obstacle_block_clearance: float = 0.015
-    obstacle_radius: float | None = None  # sphere radius; None keeps the XML's 0.03
+    obstacle_radius: float | None = None  # sphere radius; None keeps the XML's (0.03)
 
     # Physics. control_dt / timestep substeps per action. The defaults are the
     # "dt0.008x5,contacts12" variant below: 5 substeps of 0.008 s and at most
@@ -151,16 +155,35 @@ class EnvConfig:
                 )
         if self.obstacle_radius is not None:
             _positive("obstacle_radius", self.obstacle_radius)
-        if self.has_obstacle and self.obstacle_clearance >= self.obstacle_y_half_span:
-            # (The env checks it again with the obstacle's radius added.)
-            raise ValueError(
-                f"obstacle_clearance must be below obstacle_y_half_span="
-                f"{self.obstacle_y_half_span}, got {self.obstacle_clearance!r}"
-            )
+        if self.has_obstacle:
+            self._check_spawn_bands()
         for name in ("solver_iterations", "solver_ls_iterations", "max_contact_points"):
             value = getattr(self, name)
             if value is not None and (not isinstance(value, int) or value < 1):
                 raise ValueError(f"{name} must be a positive int or None, got {value!r}")
+
+    @property
+    def obstacle_size(self) -> float:
+        """The obstacle sphere's radius (obstacle_radius, or the XML's)."""
+        return XML_OBSTACLE_RADIUS if self.obstacle_radius is None else self.obstacle_radius
+
+    def _check_spawn_bands(self):
+        # The y bands the clearances rule out around the grip site (and the
+        # block's box, when set) must leave some y of the sweep free, or the
+        # obstacle's start could never be drawn.
+        radius = self.obstacle_size
+        band = self.obstacle_clearance + radius
+        terms = f"obstacle_clearance={self.obstacle_clearance} plus the obstacle radius {radius:g}"
+        if self.obstacle_block_clearance > 0:
+            band += self.obstacle_block_clearance + radius + XML_BLOCK_HALF_SIZE
+            terms += (
+                f", obstacle_block_clearance={self.obstacle_block_clearance}, the radius "
+                f"again and the block's half size {XML_BLOCK_HALF_SIZE:g}"
+            )
+        if band >= self.obstacle_y_half_span:
+            raise ValueError(
+                f"{terms} must be below obstacle_y_half_span={self.obstacle_y_half_span}"
+            )
 
     @property
     def action_size(self) -> int:

@@ -23,7 +23,7 @@ from flax import struct
 from mujoco import mjx
 
 from mjx_fetch import rewards
-from mjx_fetch.config import EnvConfig
+from mjx_fetch.config import XML_BLOCK_HALF_SIZE, EnvConfig
 from mjx_fetch.rotations import mat2euler
 
 XML_PATH = Path(__file__).resolve().parent.parent / "xml" / "fetch_pick_and_place.xml"
@@ -137,21 +137,14 @@ class FetchPickAndPlace:
         self._obstacle_geom = m.geom("obstacle").id
         self.obstacle_radius = float(m.geom_size[self._obstacle_geom, 0])
         self._block_half_size = np.asarray(m.geom_size[m.geom("object0").id], np.float32)
-        # The y bands the clearances rule out (the grip site's, and the block's
-        # when set) must leave some y of the sweep free.
-        band = config.obstacle_clearance + self.obstacle_radius
-        terms = f"obstacle_clearance={config.obstacle_clearance} plus the obstacle radius"
-        terms += f" {self.obstacle_radius}"
-        if config.obstacle_block_clearance > 0:
-            half = float(self._block_half_size[1])
-            band += config.obstacle_block_clearance + self.obstacle_radius + half
-            terms += (
-                f", obstacle_block_clearance={config.obstacle_block_clearance}, the radius "
-                f"again and the block's half size {half:g}"
-            )
-        if config.has_obstacle and band >= config.obstacle_y_half_span:
-            raise ValueError(
-                f"{terms} must be below obstacle_y_half_span={config.obstacle_y_half_span}"
+        # EnvConfig checked the spawn bands with these sizes, before any model.
+        if not np.isclose(self.obstacle_radius, config.obstacle_size) or not np.allclose(
+            self._block_half_size, XML_BLOCK_HALF_SIZE
+        ):
+            raise RuntimeError(
+                f"the scene's obstacle radius {self.obstacle_radius:g} and block half size "
+                f"{self._block_half_size} are not EnvConfig's ({config.obstacle_size:g}, "
+                f"XML_BLOCK_HALF_SIZE={XML_BLOCK_HALF_SIZE:g}): update mjx_fetch/config.py"
             )
         robot_geoms = np.zeros(m.ngeom, dtype=bool)
         robot_geoms[[m.geom(g).id for g in ROBOT_GEOMS]] = True

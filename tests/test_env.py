@@ -159,10 +159,18 @@ def test_obstacle_clearances_redraw_spawns_near_the_gripper_and_the_block():
     z = jax.random.uniform(kz, minval=c.obstacle_z_range[0], maxval=c.obstacle_z_range[1])
     drawn = default._sample_obstacle(keys[0], block_xy[0])["pos"]
     np.testing.assert_array_equal(drawn, jnp.stack([x, y, z]))
+    # Checked by the config, before any model is built (a run's plan checks
+    # every curriculum stage's), the obstacle's radius included.
     with pytest.raises(ValueError, match="obstacle_clearance"):
-        FetchPickAndPlace(EnvConfig(scenario="s2", obstacle_clearance=0.3))
+        EnvConfig(scenario="s2", obstacle_clearance=0.3)
     with pytest.raises(ValueError, match="obstacle_block_clearance=0.1.*must be below"):
-        FetchPickAndPlace(base.replace(obstacle_block_clearance=0.1))
+        base.replace(obstacle_block_clearance=0.1)
+    wide = EnvConfig(
+        scenario="s2", obstacle_radius=0.1, obstacle_clearance=0.06, obstacle_block_clearance=0.0
+    )
+    assert wide.obstacle_size == 0.1
+    with pytest.raises(ValueError, match="obstacle radius 0.1, obstacle_block"):
+        wide.replace(obstacle_block_clearance=0.015)
 
 
 def test_reward_function_against_hand_computed_values():

@@ -215,6 +215,16 @@ def test_resume_of_a_finished_run_trains_nothing(runs, jax_cache):
             ["--env", "fetch", "--epochs", "2", "--curriculum", "1:obstacle-clearance=0.05"],
             "the stage after epoch 1: --obstacle-clearance changes nothing here: scenario s1",
         ),
+        # No start of the obstacle's sweep is far enough from both grip and block.
+        (
+            ["--env", "fetch", "--scenario", "s2", "--obstacle-clearance", "0.2"],
+            "--obstacle-clearance: obstacle_clearance=0.2 plus the obstacle radius 0.03",
+        ),
+        (
+            ["--env", "fetch", "--scenario", "s2", "--epochs", "2"]
+            + ["--curriculum", "1:obstacle-clearance=0.2"],
+            "the stage after epoch 1: --obstacle-clearance: obstacle_clearance=0.2 plus",
+        ),
     ],
 )
 def test_bad_arguments_fail_with_one_line_and_create_nothing(tmp_path, jax_cache, args, message):
