@@ -275,6 +275,7 @@ def build_parser() -> argparse.ArgumentParser:
         "included), checkpointed; --resume continues [no limit]",
     )
     run.add_argument("--debug-nan-epoch", type=parse_int, help=argparse.SUPPRESS)
+    run.add_argument("--debug-nan-params-epoch", type=parse_int, help=argparse.SUPPRESS)
 
     hints = typing.get_type_hints(DDPGConfig)
     ddpg = parser.add_argument_group("DDPG + HER (DDPGConfig; defaults from --preset)")

@@ -137,6 +137,7 @@ class Setup:
     keep_checkpoints: int = 3
     jax_cache_dir: str | None = None
     debug_nan_epoch: int | None = None  # tests: poison the critic before this epoch
+    debug_nan_params_epoch: int | None = None  # tests: poison the actor after this epoch
     # Stop (checkpointed, resumable) after the epoch that ends past this many
     # seconds of this process's wall clock, compile included; None: no limit.
     time_limit: float | None = None
@@ -185,7 +186,8 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
 
     Besides EnvConfig, DDPGConfig and RUN_FIELDS fields, options may hold
     run_dir, resume (True or a run directory), allow_slow_cpu,
-    keep_checkpoints, jax_cache_dir, debug_nan_epoch, time_limit, save_buffer_at_stop
+    keep_checkpoints, jax_cache_dir, debug_nan_epoch, debug_nan_params_epoch, time_limit,
+    save_buffer_at_stop
     and devices (default: all local devices).
     """
     options = dict(options)
@@ -197,6 +199,7 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
         keep_checkpoints=options.pop("keep_checkpoints", 3),
         jax_cache_dir=resolve_jax_cache_dir(options.pop("jax_cache_dir", None)),
         debug_nan_epoch=options.pop("debug_nan_epoch", None),
+        debug_nan_params_epoch=options.pop("debug_nan_params_epoch", None),
         time_limit=options.pop("time_limit", None),
         save_buffer_at_stop=bool(options.pop("save_buffer_at_stop", False)),
     )
@@ -798,22 +801,48 @@ def _restore(
     return ts, float(meta.get("wall_time", 0.0))
 
 
-def _poison(ts: TrainState) -> TrainState:
-    return ts.replace(critic_params=jax.tree.map(lambda x: x * jnp.nan, ts.critic_params))
+def _poison(ts: TrainState, field: str = "critic_params") -> TrainState:
+    return ts.replace(**{field: jax.tree.map(lambda x: x * jnp.nan, getattr(ts, field))})
+
+
+@jax.jit
+def _learner_finite(ts: TrainState) -> jax.Array:
+    """Whether every float of the networks, their targets, optimisers and the
+    normaliser is finite (the replay buffer aside): what a checkpoint must hold."""
+    learner = (
+        ts.actor_params,
+        ts.critic_params,
+        ts.target_actor_params,
+        ts.target_critic_params,
+        ts.actor_opt_state,
+        ts.critic_opt_state,
+        ts.normalizer,
+    )
+    leaves = [x for x in jax.tree.leaves(learner) if jnp.issubdtype(x.dtype, jnp.inexact)]
+    return jnp.all(jnp.stack([jnp.isfinite(x).all() for x in leaves]))
 
 
 def _nonfinite_error(
-    metrics: dict, epoch: int, config: DDPGConfig, checkpointer
+    metrics: dict, epoch: int, config: DDPGConfig, checkpointer, ts: TrainState
 ) -> RunError | None:
+    """The error that stops a run before it saves a state it could not go on
+    from: a non-finite loss, or non-finite parameters (the last update's, which
+    no loss of the epoch saw)."""
     losses = (metrics["loss/critic"], metrics["loss/actor"])
-    if metrics["health/nonfinite_updates"] == 0 and all(math.isfinite(x) for x in losses):
+    if metrics["health/nonfinite_updates"] or not all(math.isfinite(x) for x in losses):
+        what = (
+            f"non-finite loss in epoch {epoch}: {metrics['health/nonfinite_updates']:.0f} of "
+            f"{config.n_cycles * config.n_batches} updates (loss/critic={losses[0]}, "
+            f"loss/actor={losses[1]})"
+        )
+    elif not bool(_learner_finite(ts)):
+        what = f"non-finite network, optimiser or normaliser state after epoch {epoch}"
+    else:
         return None
     last = checkpointer.latest_epoch()
     good = f"epoch {last} in {checkpointer.directory}" if last is not None else "none"
     return NonFiniteError(
-        f"non-finite loss in epoch {epoch}: {metrics['health/nonfinite_updates']:.0f} of "
-        f"{config.n_cycles * config.n_batches} updates (loss/critic={losses[0]}, "
-        f"loss/actor={losses[1]}); this state was not saved, the last good checkpoint is "
+        f"{what}; this state was not saved, the last good checkpoint is "
         f"{good}; try lower --actor-lr/--critic-lr or --max-grad-norm"
     )
 
@@ -951,7 +980,9 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
             ts, metrics = train_epoch(ts)
             metrics = {k: float(v) for k, v in jax.device_get(metrics).items()}
             epoch_seconds = time.perf_counter() - start
-            if error := _nonfinite_error(metrics, epoch, cfg, checkpointer):
+            if setup.debug_nan_params_epoch == epoch:
+                ts = _poison(ts, "actor_params")
+            if error := _nonfinite_error(metrics, epoch, cfg, checkpointer, ts):
                 raise error
             start = time.perf_counter()
             test = jax.device_get(

@@ -346,6 +346,23 @@ def test_nonfinite_loss_stops_with_a_message_and_keeps_the_last_good_checkpoint(
     assert [int(r["epoch"]) for r in read_metrics_csv(run_dir / "metrics.csv")] == [1, 2]
 
 
+def test_nonfinite_parameters_with_finite_losses_are_not_saved(tmp_path, jax_cache):
+    # The epoch's last update can leave NaN parameters that no loss of the epoch
+    # saw: the state must not become "the last good checkpoint".
+    run_dir = tmp_path / "run"
+    code, _, err = cli(
+        *POINT, "--epochs", 3, "--keep-checkpoints", 1, "--run-dir", run_dir,
+        "--debug-nan-params-epoch", 2, cache=jax_cache,
+    )  # fmt: skip
+    assert code == 3
+    last = err.strip().splitlines()[-1]
+    assert last.startswith("error: non-finite network, optimiser or normaliser state after "
+                           "epoch 2; this state was not saved"), err  # fmt: skip
+    assert "last good checkpoint is epoch 1" in last
+    assert checkpoint_epochs(run_dir) == [1]
+    assert [int(r["epoch"]) for r in read_metrics_csv(run_dir / "metrics.csv")] == [1]
+
+
 def test_sigint_ends_after_the_epoch_with_a_checkpoint_that_resume_picks_up(tmp_path, jax_cache):
     run_dir = tmp_path / "run"
     command = [
