@@ -393,8 +393,14 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     console.close()
     if result.stopped_by is not None:
+        saved = "checkpoint saved"
+        if setup.save_buffer_at_stop and not result.buffer_saved:
+            saved += (
+                " without the replay buffer: the signal came while it was being written, "
+                "so the resume starts from an empty buffer"
+            )
         print(
-            f"stopped after epoch {result.epoch} (checkpoint saved); continue with: "
+            f"stopped after epoch {result.epoch} ({saved}); continue with: "
             f"python train.py --resume {result.run_dir}"
         )
         return 128 + int(result.stopped_by)

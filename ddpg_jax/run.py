@@ -393,6 +393,7 @@ class RunResult:
     records: list = dataclasses.field(default_factory=list)  # this process's epoch records
     stopped_by: int | None = None  # the signal that stopped the run early
     time_limit_reached: bool = False  # stopped early by Setup.time_limit
+    buffer_saved: bool = False  # the last checkpoint written holds the replay buffer
 
 
 class GracefulStop:
@@ -794,8 +795,8 @@ def _restore(
         )
     elif not meta.get("has_buffer"):
         events.message(
-            "warning: the checkpoint holds no replay buffer (saved without --save-buffer or "
-            "--save-buffer-at-stop): "
+            "warning: the checkpoint holds no replay buffer (saved without --save-buffer, "
+            "or without --save-buffer-at-stop, or a signal came while it was being written): "
             "resuming with an empty one, so the run will not match an uninterrupted one"
         )
     return ts, float(meta.get("wall_time", 0.0))
@@ -1007,14 +1008,17 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
             time_up = (
                 setup.time_limit is not None and elapsed >= setup.time_limit and epoch < spec.epochs
             )
+            # The epoch's log rows go first: a resume drops rows past its
+            # checkpoint, while a row lost after the save would stay lost.
+            csv_log.append(record)
+            tb.write(record)
             # (A signal that arrives during this save stops the run after it,
             # with the buffer only if this was already the last epoch.)
             last = stop.requested or time_up or epoch == spec.epochs
             with_buffer = spec.save_buffer or (setup.save_buffer_at_stop and last)
             checkpointer.save(epoch, ts, meta, save_buffer=with_buffer)
             stop.saved_epoch = epoch
-            csv_log.append(record)
-            tb.write(record)
+            result.buffer_saved = with_buffer
             result.records.append(record)
             result.epoch = epoch
             events.epoch(record)

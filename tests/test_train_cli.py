@@ -363,6 +363,53 @@ def test_nonfinite_parameters_with_finite_losses_are_not_saved(tmp_path, jax_cac
     assert [int(r["epoch"]) for r in read_metrics_csv(run_dir / "metrics.csv")] == [1]
 
 
+class _Killed(BaseException):
+    """A kill of the process, as far as the run can tell (nothing catches it)."""
+
+
+def test_a_kill_right_after_a_checkpoint_loses_no_log_row(tmp_path, jax_cache, monkeypatch):
+    run_dir = tmp_path / "run"
+    save = Checkpointer.save
+
+    def save_then_die(self, epoch, *args, **kwargs):
+        save(self, epoch, *args, **kwargs)
+        if epoch == 2:
+            raise _Killed
+
+    monkeypatch.setattr(Checkpointer, "save", save_then_die)
+    with pytest.raises(_Killed):
+        cli(*POINT, "--epochs", 3, "--run-dir", run_dir, cache=jax_cache)
+    monkeypatch.undo()
+    assert checkpoint_epochs(run_dir) == [1, 2]
+    assert [int(r["epoch"]) for r in read_metrics_csv(run_dir / "metrics.csv")] == [1, 2]
+    code, _, err = cli("--resume", run_dir, cache=jax_cache)
+    assert code == 0, err
+    assert [int(r["epoch"]) for r in read_metrics_csv(run_dir / "metrics.csv")] == [1, 2, 3]
+
+
+def test_a_signal_during_an_earlier_checkpoint_says_the_buffer_is_not_in_it(
+    tmp_path, jax_cache, monkeypatch
+):
+    # --save-buffer-at-stop decides before the save; a signal that lands while
+    # a non-final checkpoint is written stops the run after it, without the
+    # buffer, and the run says so instead of letting the resume find out.
+    run_dir = tmp_path / "run"
+    save = Checkpointer.save
+
+    def save_then_signal(self, epoch, *args, **kwargs):
+        save(self, epoch, *args, **kwargs)
+        if epoch == 2:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    monkeypatch.setattr(Checkpointer, "save", save_then_signal)
+    args = (*POINT, "--epochs", 4, "--run-dir", run_dir, "--save-buffer-at-stop")
+    code, out, _ = cli(*args, cache=jax_cache)
+    assert code == 128 + signal.SIGINT
+    assert "stopped after epoch 2 (checkpoint saved without the replay buffer: the signal" in out
+    with Checkpointer(run_dir / "checkpoints") as checkpointer:
+        assert checkpointer.read_meta(2)["has_buffer"] is False
+
+
 def test_sigint_ends_after_the_epoch_with_a_checkpoint_that_resume_picks_up(tmp_path, jax_cache):
     run_dir = tmp_path / "run"
     command = [
