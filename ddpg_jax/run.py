@@ -32,6 +32,7 @@ import dataclasses
 import datetime
 import functools
 import importlib.metadata
+import itertools
 import json
 import math
 import os
@@ -133,6 +134,9 @@ class Setup:
     run_dir: Path
     resume: bool
     args: dict  # the options given, for config.json
+    # --run-dir was not given: run_dir is the default name, which a run started
+    # in the same second may have taken first (the run then takes NAME-2, ...).
+    default_name: bool = False
     notice: str | None = None  # the no-accelerator notice, if any
     keep_checkpoints: int = 3
     jax_cache_dir: str | None = None
@@ -266,7 +270,8 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
         small = small_cpu_spec(spec) if replace else None
         notice = resources.cpu_notice(spec, small, _shrunk_flags(options, spec, small))
         spec = small or spec
-    run_dir = Path(run_dir) if run_dir is not None else default_run_dir(spec)
+    default_name = run_dir is None
+    run_dir = default_run_dir(spec) if default_name else Path(run_dir)
     if holds_run(run_dir):
         raise RunError(
             f"{run_dir} already holds a run: pass --resume to continue it, or choose another --run-dir"
@@ -282,6 +287,7 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
         args=args,
         notice=notice,
         devices=devices,
+        default_name=default_name,
         **control,
     )
 
@@ -705,8 +711,29 @@ def make_dir(path: Path, flag: str) -> None:
         raise RunError(f"{flag} {path}: cannot create it ({e.strerror or e})") from None
 
 
-def _write_new_config(setup: Setup, env) -> None:
-    make_dir(setup.run_dir, "--run-dir")
+def _claim_run_dir(setup: Setup) -> Path:
+    """The new run's directory, claimed by creating its config.json exclusively:
+    of two processes started into one directory, the second one stops (or, with
+    the default name, takes the next free NAME-2, NAME-3, ...) instead of both
+    writing into it."""
+    first = setup.run_dir
+    later = (first.with_name(f"{first.name}-{n}") for n in itertools.count(2))
+    for run_dir in itertools.chain([first], later if setup.default_name else []):
+        if run_dir != first and holds_run(run_dir):
+            continue
+        make_dir(run_dir, "--run-dir")
+        try:
+            os.close(os.open(run_dir / "config.json", os.O_WRONLY | os.O_CREAT | os.O_EXCL))
+            return run_dir
+        except FileExistsError:
+            continue
+    raise RunError(
+        f"{first} already holds a run, started since this one was planned: choose another --run-dir"
+    )
+
+
+def _write_new_config(setup: Setup, env) -> Path:
+    run_dir = _claim_run_dir(setup)
     config = {
         "spec": setup.spec.to_dict(),
         "env_sizes": env_sizes(env),
@@ -718,7 +745,8 @@ def _write_new_config(setup: Setup, env) -> None:
         "created": _now(),
         "resumes": [],
     }
-    _write_json(setup.run_dir / "config.json", json.loads(json.dumps(config, default=str)))
+    _write_json(run_dir / "config.json", json.loads(json.dumps(config, default=str)))
+    return run_dir
 
 
 def _update_spec(stored_config: dict, spec: RunSpec, changes: dict) -> None:
@@ -897,7 +925,7 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
     init = jax.jit(init, out_shardings=shardings)
     _check_memory(env, *device_shapes, events)
     if not setup.resume:
-        _write_new_config(setup, env)
+        run_dir = _write_new_config(setup, env)
 
     with contextlib.ExitStack() as stack:
         checkpointer = stack.enter_context(

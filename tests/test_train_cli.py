@@ -363,6 +363,37 @@ def test_nonfinite_parameters_with_finite_losses_are_not_saved(tmp_path, jax_cac
     assert [int(r["epoch"]) for r in read_metrics_csv(run_dir / "metrics.csv")] == [1]
 
 
+def test_a_run_started_into_a_directory_claimed_meanwhile_writes_nothing_there(
+    tmp_path, jax_cache, monkeypatch
+):
+    # Two train.py started together (one per GPU, say) plan the same directory:
+    # the default name is to the second. The other process claims it while
+    # this one builds its env.
+    monkeypatch.chdir(tmp_path)
+    claimed = tmp_path / "runs" / "point-same-second"
+    monkeypatch.setattr(run_lib, "default_run_dir", lambda spec: Path("runs/point-same-second"))
+    make_env = run_lib.make_env
+
+    def make_env_while_another_run_claims(spec):
+        claimed.mkdir(parents=True, exist_ok=True)
+        (claimed / "config.json").write_text("{}")
+        return make_env(spec)
+
+    monkeypatch.setattr(run_lib, "make_env", make_env_while_another_run_claims)
+    code, out, err = cli(*POINT, "--epochs", 1, cache=jax_cache)
+    assert code == 0, err
+    assert "in runs/point-same-second-2 " in out
+    assert (claimed / "config.json").read_text() == "{}"
+    assert sorted(p.name for p in claimed.iterdir()) == ["config.json"]
+    assert checkpoint_epochs(tmp_path / "runs" / "point-same-second-2") == [1]
+    # A --run-dir given is not renamed: the run stops, leaving the other's files.
+    claimed = tmp_path / "given"
+    code, _, err = cli(*POINT, "--epochs", 1, "--run-dir", claimed, cache=jax_cache)
+    assert code == 2 and "already holds a run, started since this one was planned" in err
+    assert sorted(p.name for p in claimed.iterdir()) == ["config.json"]
+    assert (claimed / "config.json").read_text() == "{}"
+
+
 class _Killed(BaseException):
     """A kill of the process, as far as the run can tell (nothing catches it)."""
 
