@@ -138,8 +138,11 @@ def parse_stage(text: str) -> tuple[int, dict]:
         name, eq, value = (part.strip() for part in item.partition("="))
         if not (name and eq):
             raise usage
+        field = name.replace("-", "_")
+        if field in values:
+            raise argparse.ArgumentTypeError(f"{name} given twice in one stage: {text!r}")
         try:
-            values[name.replace("-", "_")] = float(value)
+            values[field] = float(value)
         except ValueError:
             raise usage from None
     try:

@@ -223,7 +223,7 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
     args.update(run_dir=run_dir, resume=resume, allow_slow_cpu=allow_slow_cpu)
 
     if isinstance(resume, str):
-        if run_dir is not None and Path(run_dir) != Path(resume):
+        if run_dir is not None and Path(run_dir).resolve() != Path(resume).resolve():
             raise RunError(f"--resume {resume} and --run-dir {run_dir} name different runs")
         run_dir = resume
     if resume:

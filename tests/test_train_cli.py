@@ -183,6 +183,10 @@ def test_resume_of_a_finished_run_trains_nothing(runs, jax_cache):
     assert "holds epoch 4 (no epoch trained now)" in out
     code, out, _ = cli("--resume", runs["split_dir"], "--epochs", 2, cache=jax_cache)
     assert code == 0 and "has trained 4 epochs, more than --epochs 2: nothing to do" in out
+    # The same run spelled two ways is one run.
+    alias = runs["split_dir"].parent / ".." / runs["split_dir"].parent.name / runs["split_dir"].name
+    code, out, err = cli("--resume", runs["split_dir"], "--run-dir", alias, cache=jax_cache)
+    assert code == 0 and "has trained 4 epochs: nothing to do" in out, err
     assert snapshot(runs["split_dir"] / "checkpoints") == before
 
 
@@ -200,6 +204,7 @@ def test_resume_of_a_finished_run_trains_nothing(runs, jax_cache):
         (["--buffer-size", "1e13"], "with this buffer at most"),
         (["--curriculum", "3"], "--curriculum: expected EPOCH:NAME=VALUE"),
         (["--curriculum", "1:action-cost=x"], "--curriculum: expected EPOCH:NAME=VALUE"),
+        (["--curriculum", "1:action_cost=1,action-cost=2"], "action-cost given twice in one"),
         (["--curriculum", "1:collision-penalty=3"], "of --env point may set --action-cost, got"),
         (["--epochs", "2", "--curriculum", "2:action-cost=1"], "after an epoch in [1, 2)"),
         (["--curriculum", "1:action-cost=-1"], "the stage after epoch 1: --action-cost must be"),
