@@ -263,7 +263,7 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
         )
 
     spec = build_spec(options)
-    spec_after(spec, spec.epochs)  # each curriculum stage is a valid config
+    spec_after(spec, spec.epochs, new_run=True)  # each stage is a valid config, and a change
     notice = None
     if backend == "cpu" and spec.env == "fetch":
         replace = not allow_slow_cpu and resources.estimate_cpu_seconds(spec) > SLOW_CPU_SECONDS

@@ -344,9 +344,12 @@ def merge_changes(first: dict, then: dict) -> dict:
     return {name: (old, new) for name, (old, new) in merged.items() if old != new}
 
 
-def spec_after(spec: RunSpec, epoch: int) -> tuple[RunSpec, dict]:
+def spec_after(spec: RunSpec, epoch: int, *, new_run: bool = False) -> tuple[RunSpec, dict]:
     """(spec, changes): the spec with the curriculum stages that begin by ``epoch``
-    moved into its env config (the reward bounds follow, as on a resume)."""
+    moved into its env config (the reward bounds follow, as on a resume).
+
+    new_run: a stage must change something (on a resume one may not, once a
+    resume has set what it sets)."""
     changes = {}
     while spec.pending_stages and spec.pending_stages[0][0] <= epoch:
         begins, values = spec.pending_stages[0]
@@ -354,6 +357,12 @@ def spec_after(spec: RunSpec, epoch: int) -> tuple[RunSpec, dict]:
             spec, step = resumed_spec(spec, values)
         except RunError as e:
             raise RunError(f"--curriculum: the stage after epoch {begins}: {e}") from None
+        if new_run and not step:
+            settings = ", ".join(f"{option_flag(k)} {v:g}" for k, v in values.items())
+            raise RunError(
+                f"--curriculum: the stage after epoch {begins} changes nothing: the run "
+                f"already has {settings} then"
+            )
         spec = dataclasses.replace(spec, stages_begun=spec.stages_begun + 1)
         changes = merge_changes(changes, step)
     return spec, changes

@@ -205,6 +205,7 @@ def test_resume_of_a_finished_run_trains_nothing(runs, jax_cache):
         (["--curriculum", "3"], "--curriculum: expected EPOCH:NAME=VALUE"),
         (["--curriculum", "1:action-cost=x"], "--curriculum: expected EPOCH:NAME=VALUE"),
         (["--curriculum", "1:action_cost=1,action-cost=2"], "action-cost given twice in one"),
+        (["--curriculum", "1:action-cost=0"], "after epoch 1 changes nothing: the run already"),
         (["--curriculum", "1:collision-penalty=3"], "of --env point may set --action-cost, got"),
         (["--epochs", "2", "--curriculum", "2:action-cost=1"], "after an epoch in [1, 2)"),
         (["--curriculum", "1:action-cost=-1"], "the stage after epoch 1: --action-cost must be"),
