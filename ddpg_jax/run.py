@@ -57,6 +57,7 @@ from ddpg_jax.spec import (
     DDPG_FIELDS,
     POINT_ENV_FIELDS,
     RUN_FIELDS,
+    ResumeMismatch,
     RunError,
     RunSpec,
     build_spec,
@@ -244,7 +245,7 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
                 )
         try:
             requested, changes = resumed_spec(stored, options)
-        except RunError as e:
+        except ResumeMismatch as e:
             raise RunError(f"{run_dir} holds a run with another configuration: {e}") from None
         _check_divisible(requested, devices)
         notices = [_curriculum_notice(requested, changes)]

@@ -46,6 +46,10 @@ class RunError(Exception):
     exit_code = 2
 
 
+class ResumeMismatch(RunError):
+    """A resume's options differ from the stored run in what a resume may not change."""
+
+
 @dataclasses.dataclass(frozen=True)
 class RunSpec:
     """Everything that determines what a run computes (and must match on resume)."""
@@ -329,7 +333,7 @@ def resumed_spec(stored: RunSpec, options: Mapping[str, Any]) -> tuple[RunSpec, 
             changes.update({b: (old[b], new[b]) for b in bounds if old[b] != new[b]})
     differences = spec_differences(stored, requested, ignore=("epochs", "save_buffer", *changes))
     if differences:
-        raise RunError(
+        raise ResumeMismatch(
             f"{'; '.join(differences)}: a resume may change only {_changeable_flags(stored.env)} "
             "(and the epochs); resume without the other options or start a new --run-dir"
         )

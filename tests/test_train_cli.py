@@ -257,6 +257,8 @@ def test_memory_error_says_how_many_envs_and_how_large_a_buffer_fit(tmp_path, ja
         (["--resume", None, "--seed", "1"], "seed 0 (stored) vs 1"),
         (["--resume", None, "--env", "fetch"], "env 'point' (stored) vs 'fetch'"),
         (["--resume", None, "--run-dir", "elsewhere"], "name different runs"),
+        # A value no run could have is that, not "another configuration".
+        (["--resume", None, "--action-cost", "-1"], "error: --action-cost must be finite"),
     ],
 )
 def test_used_run_dir_and_mismatched_resume_fail_and_overwrite_nothing(
