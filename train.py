@@ -238,8 +238,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument(
         "--save-buffer",
-        action="store_true",
-        help="store the replay buffer in each checkpoint (exact resume)",
+        action=argparse.BooleanOptionalAction,
+        help="store the replay buffer in each checkpoint (exact resume); a resume keeps "
+        "the run's choice unless given",
     )
     run.add_argument(
         "--save-buffer-at-stop",

@@ -402,6 +402,19 @@ def test_a_run_started_into_a_directory_claimed_meanwhile_writes_nothing_there(
     assert (claimed / "config.json").read_text() == "{}"
 
 
+def test_a_resume_keeps_save_buffer_unless_told_otherwise(tmp_path, jax_cache):
+    run_dir = tmp_path / "run"
+    assert (
+        cli(*POINT, "--epochs", 1, "--save-buffer", "--run-dir", run_dir, cache=jax_cache)[0] == 0
+    )
+    assert cli("--resume", run_dir, "--epochs", 2, cache=jax_cache)[0] == 0
+    assert cli("--resume", run_dir, "--epochs", 3, "--no-save-buffer", cache=jax_cache)[0] == 0
+    with Checkpointer(run_dir / "checkpoints") as checkpointer:
+        held = [checkpointer.read_meta(e)["has_buffer"] for e in checkpointer.epochs()]
+    assert held == [True, True, False]
+    assert json.loads((run_dir / "config.json").read_text())["spec"]["save_buffer"] is False
+
+
 class _Killed(BaseException):
     """A kill of the process, as far as the run can tell (nothing catches it)."""
 
