@@ -163,7 +163,7 @@ class EnvConfig:
                 raise ValueError(f"{name} must be a positive int or None, got {value!r}")
 
     @property
-    def obstacle_size(self) -> float:
+    def resolved_obstacle_radius(self) -> float:
         """The obstacle sphere's radius (obstacle_radius, or the XML's)."""
         return XML_OBSTACLE_RADIUS if self.obstacle_radius is None else self.obstacle_radius
 
@@ -171,7 +171,7 @@ class EnvConfig:
         # The y bands the clearances rule out around the grip site (and the
         # block's box, when set) must leave some y of the sweep free, or the
         # obstacle's start could never be drawn.
-        radius = self.obstacle_size
+        radius = self.resolved_obstacle_radius
         band = self.obstacle_clearance + radius
         terms = f"obstacle_clearance={self.obstacle_clearance} plus the obstacle radius {radius:g}"
         if self.obstacle_block_clearance > 0:

@@ -138,12 +138,14 @@ class FetchPickAndPlace:
         self.obstacle_radius = float(m.geom_size[self._obstacle_geom, 0])
         self._block_half_size = np.asarray(m.geom_size[m.geom("object0").id], np.float32)
         # EnvConfig checked the spawn bands with these sizes, before any model.
-        if not np.isclose(self.obstacle_radius, config.obstacle_size) or not np.allclose(
-            self._block_half_size, XML_BLOCK_HALF_SIZE
+        radius = config.resolved_obstacle_radius
+        if not (
+            np.isclose(self.obstacle_radius, radius)
+            and np.allclose(self._block_half_size, XML_BLOCK_HALF_SIZE)
         ):
             raise RuntimeError(
                 f"the scene's obstacle radius {self.obstacle_radius:g} and block half size "
-                f"{self._block_half_size} are not EnvConfig's ({config.obstacle_size:g}, "
+                f"{self._block_half_size} are not EnvConfig's ({radius:g}, "
                 f"XML_BLOCK_HALF_SIZE={XML_BLOCK_HALF_SIZE:g}): update mjx_fetch/config.py"
             )
         robot_geoms = np.zeros(m.ngeom, dtype=bool)

@@ -168,7 +168,7 @@ def test_obstacle_clearances_redraw_spawns_near_the_gripper_and_the_block():
     wide = EnvConfig(
         scenario="s2", obstacle_radius=0.1, obstacle_clearance=0.06, obstacle_block_clearance=0.0
     )
-    assert wide.obstacle_size == 0.1
+    assert wide.resolved_obstacle_radius == 0.1
     with pytest.raises(ValueError, match="obstacle radius 0.1, obstacle_block"):
         wide.replace(obstacle_block_clearance=0.015)
 
