@@ -51,8 +51,8 @@ def test_velocity_observations_follow_the_reference(errors):
     assert errors["block_velp_held_max"] < 0.002, errors
     # The block's spin: 0.023 off (the reference's own largest is 0.031), all of
     # it from contacts at the grasp and while held, where the reference itself
-    # moves 0.032 when the block starts 1 mm elsewhere (RESULTS.md, "Velocity
-    # parity"). Without its x dt it would be 0.75 off.
+    # moves 0.032 when the block starts 1 mm elsewhere (RESULTS.md, "The
+    # block's angular velocity"). Without its x dt it would be 0.75 off.
     assert errors["block_velr_ref_max"] > 0.02, "precondition: the block turns"
     assert errors["block_velr_max"] < 0.035, errors
 
@@ -63,7 +63,8 @@ def test_block_pose_and_velocity_observations_match_the_reference_in_free_flight
     # (its free joint's angular velocity is in the body frame; the reference's
     # observation is the world frame's, x dt). Along the expert's trajectories
     # the block's angular velocity differs by up to 0.023 rad a step, all of it
-    # from contacts at the grasp and while held (RESULTS.md, "Velocity parity").
+    # from contacts at the grasp and while held (RESULTS.md, "The block's
+    # angular velocity").
     import jax.numpy as jnp
     import mujoco
     import numpy as np

@@ -374,9 +374,9 @@ def test_nonfinite_parameters_with_finite_losses_are_not_saved(tmp_path, jax_cac
 def test_a_run_started_into_a_directory_claimed_meanwhile_writes_nothing_there(
     tmp_path, jax_cache, monkeypatch
 ):
-    # Two train.py started together (one per GPU, say) plan the same directory:
-    # the default name is to the second. The other process claims it while
-    # this one builds its env.
+    # Two train.py started together (one per GPU, say) plan the same directory,
+    # since the default name is only as fine as the second. The other process
+    # claims it while this one builds its env.
     monkeypatch.chdir(tmp_path)
     claimed = tmp_path / "runs" / "point-same-second"
     monkeypatch.setattr(run_lib, "default_run_dir", lambda spec: Path("runs/point-same-second"))
