@@ -88,6 +88,22 @@ def checkpoint_epochs(run_dir: Path) -> list[int]:
         return ckpt.epochs()
 
 
+def csv_epochs(run_dir: Path) -> list[int]:
+    return [int(r["epoch"]) for r in read_metrics_csv(run_dir / "metrics.csv")]
+
+
+def after_checkpoint(monkeypatch, epoch: int, then) -> None:
+    """Runs ``then()`` as soon as the checkpoint of ``epoch`` is written."""
+    save = Checkpointer.save
+
+    def save_then(self, saved, *args, **kwargs):
+        save(self, saved, *args, **kwargs)
+        if saved == epoch:
+            then()
+
+    monkeypatch.setattr(Checkpointer, "save", save_then)
+
+
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory, jax_cache) -> dict:
     """A straight 4-epoch run, and a 2-epoch run (files snapshotted) resumed to 4."""
@@ -347,11 +363,11 @@ def test_nonfinite_loss_stops_with_a_message_and_keeps_the_last_good_checkpoint(
     assert last.startswith("error: non-finite loss in epoch 2: 10 of 10 updates"), err
     assert "last good checkpoint is epoch 1" in last
     assert checkpoint_epochs(run_dir) == [1]
-    assert [int(r["epoch"]) for r in read_metrics_csv(run_dir / "metrics.csv")] == [1]
+    assert csv_epochs(run_dir) == [1]
     # The good state resumes: epoch 2 trains normally from the epoch-1 checkpoint.
     code, _, err = cli("--resume", run_dir, "--epochs", 2, cache=jax_cache)
     assert code == 0, err
-    assert [int(r["epoch"]) for r in read_metrics_csv(run_dir / "metrics.csv")] == [1, 2]
+    assert csv_epochs(run_dir) == [1, 2]
 
 
 def test_nonfinite_parameters_with_finite_losses_are_not_saved(tmp_path, jax_cache):
@@ -368,7 +384,7 @@ def test_nonfinite_parameters_with_finite_losses_are_not_saved(tmp_path, jax_cac
                            "epoch 2; this state was not saved"), err  # fmt: skip
     assert "last good checkpoint is epoch 1" in last
     assert checkpoint_epochs(run_dir) == [1]
-    assert [int(r["epoch"]) for r in read_metrics_csv(run_dir / "metrics.csv")] == [1]
+    assert csv_epochs(run_dir) == [1]
 
 
 def test_a_run_started_into_a_directory_claimed_meanwhile_writes_nothing_there(
@@ -421,22 +437,19 @@ class _Killed(BaseException):
 
 def test_a_kill_right_after_a_checkpoint_loses_no_log_row(tmp_path, jax_cache, monkeypatch):
     run_dir = tmp_path / "run"
-    save = Checkpointer.save
 
-    def save_then_die(self, epoch, *args, **kwargs):
-        save(self, epoch, *args, **kwargs)
-        if epoch == 2:
-            raise _Killed
+    def die():
+        raise _Killed
 
-    monkeypatch.setattr(Checkpointer, "save", save_then_die)
+    after_checkpoint(monkeypatch, 2, die)
     with pytest.raises(_Killed):
         cli(*POINT, "--epochs", 3, "--run-dir", run_dir, cache=jax_cache)
     monkeypatch.undo()
     assert checkpoint_epochs(run_dir) == [1, 2]
-    assert [int(r["epoch"]) for r in read_metrics_csv(run_dir / "metrics.csv")] == [1, 2]
+    assert csv_epochs(run_dir) == [1, 2]
     code, _, err = cli("--resume", run_dir, cache=jax_cache)
     assert code == 0, err
-    assert [int(r["epoch"]) for r in read_metrics_csv(run_dir / "metrics.csv")] == [1, 2, 3]
+    assert csv_epochs(run_dir) == [1, 2, 3]
 
 
 def test_a_signal_during_an_earlier_checkpoint_says_the_buffer_is_not_in_it(
@@ -446,14 +459,7 @@ def test_a_signal_during_an_earlier_checkpoint_says_the_buffer_is_not_in_it(
     # a non-final checkpoint is written stops the run after it, without the
     # buffer, and the run says so instead of letting the resume find out.
     run_dir = tmp_path / "run"
-    save = Checkpointer.save
-
-    def save_then_signal(self, epoch, *args, **kwargs):
-        save(self, epoch, *args, **kwargs)
-        if epoch == 2:
-            os.kill(os.getpid(), signal.SIGINT)
-
-    monkeypatch.setattr(Checkpointer, "save", save_then_signal)
+    after_checkpoint(monkeypatch, 2, lambda: os.kill(os.getpid(), signal.SIGINT))
     args = (*POINT, "--epochs", 4, "--run-dir", run_dir, "--save-buffer-at-stop")
     code, out, _ = cli(*args, cache=jax_cache)
     assert code == 128 + signal.SIGINT
@@ -505,7 +511,7 @@ def test_sigint_ends_after_the_epoch_with_a_checkpoint_that_resume_picks_up(tmp_
     code, out, err = cli("--resume", run_dir, "--epochs", done + 1, cache=jax_cache)
     assert code == 0, err
     assert f"restoring epoch {done}" in out and "holds no replay buffer" in out
-    assert [int(r["epoch"]) for r in read_metrics_csv(run_dir / "metrics.csv")][-1] == done + 1
+    assert csv_epochs(run_dir)[-1] == done + 1
 
 
 def test_the_first_signal_names_the_checkpoint_a_second_one_would_leave(capsys):
@@ -923,11 +929,11 @@ def test_time_limit_stops_after_an_epoch_and_resume_finishes(tmp_path, jax_cache
                          cache=jax_cache)  # fmt: skip
     assert code == 0, err
     assert "time limit reached after epoch 1 of 3" in out
-    assert [int(r["epoch"]) for r in read_metrics_csv(run_dir / "metrics.csv")] == [1]
+    assert csv_epochs(run_dir) == [1]
     code, out, err = cli("--resume", run_dir, "--epochs", 3, cache=jax_cache)
     assert code == 0, err
     assert "resuming with an empty one" in out
-    assert [int(r["epoch"]) for r in read_metrics_csv(run_dir / "metrics.csv")] == [1, 2, 3]
+    assert csv_epochs(run_dir) == [1, 2, 3]
 
 
 def test_buffer_saved_at_stop_makes_time_limited_pieces_exact(runs, tmp_path, jax_cache):
@@ -958,7 +964,7 @@ def test_resume_of_a_run_copied_without_its_buffer_starts_an_empty_one(tmp_path,
     assert code == 0, err
     assert "saved with its replay buffer, but its 'replay' folder is missing" in out
     assert "resuming with an empty one" in out
-    assert [int(r["epoch"]) for r in read_metrics_csv(run_dir / "metrics.csv")] == [1, 2]
+    assert csv_epochs(run_dir) == [1, 2]
 
 
 @pytest.mark.parametrize("value", ["0", "-5", "abc"])
