@@ -279,7 +279,8 @@ def config_digest(spec: RunSpec) -> str:
     Runs with the same digest differ only in their training seed.
     """
     values = spec.to_dict()
-    for key in ("seed", "epochs", "save_buffer", "stages_begun"):
+    # given_bounds says how the bounds were set, not what they are.
+    for key in ("seed", "epochs", "save_buffer", "stages_begun", "given_bounds"):
         values.pop(key, None)
     if not values["curriculum"]:
         del values["curriculum"]  # as before the field: earlier runs keep their digest

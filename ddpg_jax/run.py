@@ -751,8 +751,9 @@ def _write_new_config(setup: Setup, env) -> Path:
 
 
 def _update_spec(stored_config: dict, spec: RunSpec, changes: dict) -> None:
-    """config.json's spec takes the changed fields and the curriculum's progress of
-    ``spec`` (the rest stays as written, as older versions wrote it)."""
+    """config.json's spec takes the changed fields, the curriculum's progress and the
+    given reward bounds of ``spec`` (the rest stays as written, as older versions
+    wrote it)."""
     stored = stored_config["spec"]
     for name in changes:
         if name in DDPG_FIELDS:
@@ -761,6 +762,8 @@ def _update_spec(stored_config: dict, spec: RunSpec, changes: dict) -> None:
             stored["env_config"][name] = spec.env_config[name]
     if spec.curriculum:
         stored.update(stages_begun=spec.stages_begun)
+    if "given_bounds" in stored or spec.given_bounds:  # a run stored before it: only if any
+        stored["given_bounds"] = list(spec.given_bounds)
 
 
 def _record_resume(setup: Setup, stored_config: dict, from_epoch: int) -> None:

@@ -67,6 +67,12 @@ class RunSpec:
     # stages_begun stages have moved into it, the rest are to come.
     curriculum: tuple = ()
     stages_begun: int = 0
+    # The reward bounds (of BOUNDS) given as options, to the new run or a
+    # resume: they stay as given. The others are the env's own and follow its
+    # reward range when a resume or a stage changes it. None: not recorded (a
+    # run stored before this field); a bound equal to the env's is taken as
+    # the env's own (:func:`given_bounds`).
+    given_bounds: tuple | None = None
 
     @property
     def pending_stages(self) -> tuple:
@@ -112,7 +118,16 @@ class RunSpec:
             save_buffer=bool(values["save_buffer"]),
             curriculum=tuple((int(e), dict(v)) for e, v in values.get("curriculum", ())),
             stages_begun=int(values.get("stages_begun", 0)),
+            given_bounds=_read_given_bounds(values.get("given_bounds")),
         )
+
+
+def _read_given_bounds(value) -> tuple | None:
+    if value is None:
+        return None
+    if not isinstance(value, list) or not set(value) <= set(BOUNDS):
+        raise ValueError(f"given_bounds must be a list of {BOUNDS}, got {value!r}")
+    return tuple(b for b in BOUNDS if b in value)
 
 
 def _import_mjx_fetch():
@@ -130,6 +145,7 @@ def env_field_names() -> tuple[str, ...]:
 
 DDPG_FIELDS = tuple(f.name for f in dataclasses.fields(DDPGConfig))
 RUN_FIELDS = ("env", "preset", "seed", "epochs", "save_buffer", "curriculum")
+BOUNDS = ("reward_min", "reward_max")  # the DDPGConfig fields reward_bounds derives
 
 
 def option_flag(name: str) -> str:
@@ -160,6 +176,14 @@ def reward_bounds(env: str, env_config) -> dict:
         "reward_min": low if math.isfinite(low) else None,
         "reward_max": high if math.isfinite(high) else None,
     }
+
+
+def given_bounds(spec: RunSpec) -> tuple:
+    """The reward bounds that ``spec`` keeps as given (see RunSpec.given_bounds)."""
+    if spec.given_bounds is not None:
+        return spec.given_bounds
+    own = reward_bounds(spec.env, spec.env_config)
+    return tuple(b for b in BOUNDS if getattr(spec.ddpg, b) != own[b])
 
 
 def build_spec(options: Mapping[str, Any], base: RunSpec | None = None) -> RunSpec:
@@ -236,6 +260,8 @@ def build_spec(options: Mapping[str, Any], base: RunSpec | None = None) -> RunSp
     else:
         curriculum = base.curriculum if base is not None else ()
     stages_begun = base.stages_begun if base is not None and curriculum == base.curriculum else 0
+    given = set(given_bounds(base)) if base is not None else set()
+    given.update(b for b in BOUNDS if b in options)
     return RunSpec(
         env=env_name,
         env_config=env_dict,
@@ -246,6 +272,7 @@ def build_spec(options: Mapping[str, Any], base: RunSpec | None = None) -> RunSp
         save_buffer=save_buffer,
         curriculum=curriculum,
         stages_begun=stages_begun,
+        given_bounds=tuple(b for b in BOUNDS if b in given),
     )
 
 
@@ -313,9 +340,9 @@ def resumed_spec(stored: RunSpec, options: Mapping[str, Any]) -> tuple[RunSpec, 
     """(spec, changes) of a resume: the stored spec with ``options`` on top.
 
     ``changes`` maps each RESUME_CHANGEABLE[env] field that the options change to
-    (stored, new). The critic's reward bounds follow the env's new reward range
-    when they were the stored env's own (not given as options then or now).
-    Any other difference is a RunError.
+    (stored, new). The critic's reward bounds follow the env's new reward range,
+    each one that is the env's own (not given as an option then or now: see
+    RunSpec.given_bounds). Any other difference is a RunError.
     """
     requested = build_spec(options, base=stored)
     changes = {
@@ -323,15 +350,21 @@ def resumed_spec(stored: RunSpec, options: Mapping[str, Any]) -> tuple[RunSpec, 
         for name in RESUME_CHANGEABLE[stored.env]
         if stored.env_config.get(name) != requested.env_config.get(name)
     }
-    bounds = ("reward_min", "reward_max")
-    if changes and requested.env == stored.env and not any(b in options for b in bounds):
-        old = reward_bounds(stored.env, stored.env_config)
-        if all(getattr(stored.ddpg, b) == old[b] for b in bounds):
-            new = reward_bounds(stored.env, requested.env_config)
-            ddpg = dataclasses.replace(requested.ddpg, **new)
-            requested = dataclasses.replace(requested, ddpg=ddpg)
-            changes.update({b: (old[b], new[b]) for b in bounds if old[b] != new[b]})
-    differences = spec_differences(stored, requested, ignore=("epochs", "save_buffer", *changes))
+    if changes and requested.env == stored.env:
+        own = reward_bounds(stored.env, requested.env_config)
+        follow = {b: own[b] for b in BOUNDS if b not in requested.given_bounds}
+        requested = dataclasses.replace(
+            requested, ddpg=dataclasses.replace(requested.ddpg, **follow)
+        )
+        changes.update(
+            {
+                b: (getattr(stored.ddpg, b), v)
+                for b, v in follow.items()
+                if getattr(stored.ddpg, b) != v
+            }
+        )
+    ignore = ("epochs", "save_buffer", "given_bounds", *changes)
+    differences = spec_differences(stored, requested, ignore=ignore)
     if differences:
         raise ResumeMismatch(
             f"{'; '.join(differences)}: a resume may change only {_changeable_flags(stored.env)} "

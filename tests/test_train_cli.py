@@ -719,7 +719,7 @@ def stored_s2_run(tmp_path: Path, **options) -> Path:
     """A run directory whose config.json holds an S2 sparse spec (nothing trained)."""
     spec = spec_lib.build_spec({"scenario": "s2", "reward": "sparse", **options})
     run_dir = tmp_path / "stored"
-    run_dir.mkdir()
+    run_dir.mkdir(parents=True)
     (run_dir / "config.json").write_text(json.dumps({"spec": spec.to_dict()}))
     return run_dir
 
@@ -759,6 +759,45 @@ def test_a_resume_keeps_reward_bounds_that_were_given(tmp_path):
     setup = run_lib.plan_run({"resume": str(run_dir), "collision_penalty": 3.0}, backend="gpu")
     assert setup.spec.ddpg.reward_min == -10.0
     assert setup.changes == {"collision_penalty": (1.0, 3.0)}
+
+
+def test_a_given_bound_stays_even_where_it_equals_the_envs_and_the_other_follows(tmp_path):
+    def resume(run_dir, **options):
+        return run_lib.plan_run({"resume": str(run_dir), **options}, backend="gpu")
+
+    # -3 is the env's own bound at penalty 1, but it was given: it stays.
+    equal = resume(stored_s2_run(tmp_path / "a", reward_min=-3.0), collision_penalty=3.0)
+    assert equal.spec.ddpg.reward_min == -3.0
+    assert equal.changes == {"collision_penalty": (1.0, 3.0)}
+    # A given reward_max leaves reward_min the env's: it follows the penalty.
+    upper = resume(stored_s2_run(tmp_path / "b", reward_max=1.0), collision_penalty=3.0)
+    assert (upper.spec.ddpg.reward_min, upper.spec.ddpg.reward_max) == (-5.0, 1.0)
+    assert upper.changes == {"collision_penalty": (1.0, 3.0), "reward_min": (-3.0, -5.0)}
+    # A curriculum stage follows the same rule.
+    staged = spec_lib.build_spec({
+        "scenario": "s2", "epochs": 20, "reward_min": -3.0,
+        "curriculum": [(5, {"collision_penalty": 3.0})],
+    })  # fmt: skip
+    assert spec_lib.spec_after(staged, 5)[0].ddpg.reward_min == -3.0
+
+    # A run stored before the field: a bound equal to the env's is the env's own.
+    def stored_before(name, **options):
+        run_dir = stored_s2_run(tmp_path / name, **options)
+        config = json.loads((run_dir / "config.json").read_text())
+        del config["spec"]["given_bounds"]
+        (run_dir / "config.json").write_text(json.dumps(config))
+        return run_dir
+
+    assert resume(stored_before("c", reward_min=-3.0), collision_penalty=3.0).spec.ddpg.reward_min == -5.0  # fmt: skip
+    assert resume(stored_before("d", reward_min=-10.0), collision_penalty=3.0).spec.ddpg.reward_min == -10.0  # fmt: skip
+    # Given on a resume of such a run (equal to the stored value), the bound is
+    # recorded, so the next resume keeps it.
+    run_dir = stored_before("e")
+    pinned = resume(run_dir, reward_min=-3.0)
+    assert pinned.spec.given_bounds == ("reward_min",) and pinned.changes == {}
+    run_lib._record_resume(pinned, json.loads((run_dir / "config.json").read_text()), 1)
+    assert json.loads((run_dir / "config.json").read_text())["spec"]["given_bounds"] == ["reward_min"]  # fmt: skip
+    assert resume(run_dir, collision_penalty=3.0).spec.ddpg.reward_min == -3.0
 
 
 def test_curriculum_stages_move_into_the_spec_with_the_reward_bounds(tmp_path):
