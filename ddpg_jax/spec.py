@@ -125,7 +125,7 @@ class RunSpec:
 def _read_given_bounds(value) -> tuple | None:
     if value is None:
         return None
-    if not isinstance(value, list) or not set(value) <= set(BOUNDS):
+    if not isinstance(value, (list, tuple)) or not set(value) <= set(BOUNDS):
         raise ValueError(f"given_bounds must be a list of {BOUNDS}, got {value!r}")
     return tuple(b for b in BOUNDS if b in value)
 
@@ -353,9 +353,18 @@ def resumed_spec(stored: RunSpec, options: Mapping[str, Any]) -> tuple[RunSpec, 
     if changes and requested.env == stored.env:
         own = reward_bounds(stored.env, requested.env_config)
         follow = {b: own[b] for b in BOUNDS if b not in requested.given_bounds}
-        requested = dataclasses.replace(
-            requested, ddpg=dataclasses.replace(requested.ddpg, **follow)
-        )
+        try:
+            ddpg = dataclasses.replace(requested.ddpg, **follow)
+        except ValueError as e:  # a given bound on the wrong side of the env's new one
+            moved = ", ".join(f"{b} to {v!r}" for b, v in follow.items())
+            given = ", ".join(
+                f"{option_flag(b)} {getattr(requested.ddpg, b)!r}" for b in requested.given_bounds
+            )
+            raise RunError(
+                f"the env's reward range moves {moved}, past the given {given} ({e}); "
+                "train with these settings in a new --run-dir"
+            ) from None
+        requested = dataclasses.replace(requested, ddpg=ddpg)
         changes.update(
             {
                 b: (getattr(stored.ddpg, b), v)

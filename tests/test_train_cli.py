@@ -9,6 +9,7 @@ test trains the real MJX Fetch env for one tiny epoch.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import importlib.util
 import io
 import json
@@ -779,6 +780,17 @@ def test_a_given_bound_stays_even_where_it_equals_the_envs_and_the_other_follows
         "curriculum": [(5, {"collision_penalty": 3.0})],
     })  # fmt: skip
     assert spec_lib.spec_after(staged, 5)[0].ddpg.reward_min == -3.0
+    # The env's bound may not move past a given one: one line, not a traceback.
+    crossed = stored_s2_run(tmp_path / "x", collision_penalty=3.0, reward_max=-4.0)
+    with pytest.raises(run_lib.RunError, match=r"moves reward_min to -3.0, past the given --reward-max -4.0"):  # fmt: skip
+        resume(crossed, collision_penalty=1.0)
+    point = spec_lib.build_spec({
+        "env": "point", "action_cost": 0.5, "reward_max": -1.5, "epochs": 4,
+        "curriculum": [(2, {"action_cost": 0.0})],
+    })  # fmt: skip
+    with pytest.raises(run_lib.RunError, match="stage after epoch 2: the env's reward range moves"):
+        spec_lib.spec_after(point, 2)
+    assert spec_lib.RunSpec.from_dict(dataclasses.asdict(point)) == point  # tuples taken too
 
     # A run stored before the field: a bound equal to the env's is the env's own.
     def stored_before(name, **options):
