@@ -70,8 +70,9 @@ class RunSpec:
     # The reward bounds (of BOUNDS) given as options, to the new run or a
     # resume: they stay as given. The others are the env's own and follow its
     # reward range when a resume or a stage changes it. None: not recorded (a
-    # run stored before this field); a bound equal to the env's is taken as
-    # the env's own (:func:`given_bounds`).
+    # run stored before this field): spec_from_config reads them from the
+    # run's recorded options; without those a bound equal to the env's is
+    # taken as the env's own (:func:`given_bounds`).
     given_bounds: tuple | None = None
 
     @property
@@ -425,6 +426,11 @@ def spec_from_config(stored, path: Path) -> RunSpec:
         spec = RunSpec.from_dict(stored["spec"])
     except (KeyError, TypeError, ValueError, AttributeError) as e:
         raise RunError(f"{path} does not describe a run: {type(e).__name__}: {e}") from None
+    if spec.given_bounds is None and isinstance(stored.get("args"), Mapping):
+        # Stored before the field: the options the run was created with say
+        # which bounds were given (train.py records only the given ones).
+        given = tuple(b for b in BOUNDS if b in stored["args"])
+        spec = dataclasses.replace(spec, given_bounds=given)
     try:
         build_spec({}, base=spec)
     except RunError as e:

@@ -792,16 +792,28 @@ def test_a_given_bound_stays_even_where_it_equals_the_envs_and_the_other_follows
         spec_lib.spec_after(point, 2)
     assert spec_lib.RunSpec.from_dict(dataclasses.asdict(point)) == point  # tuples taken too
 
-    # A run stored before the field: a bound equal to the env's is the env's own.
-    def stored_before(name, **options):
+    # A run stored before the field: the options it was created with (config.json's
+    # args, the given ones only) say which bounds were given; without them a bound
+    # equal to the env's is the env's own.
+    def stored_before(name, args=None, **options):
         run_dir = stored_s2_run(tmp_path / name, **options)
         config = json.loads((run_dir / "config.json").read_text())
         del config["spec"]["given_bounds"]
+        if args is not None:
+            config["args"] = args
         (run_dir / "config.json").write_text(json.dumps(config))
         return run_dir
 
-    assert resume(stored_before("c", reward_min=-3.0), collision_penalty=3.0).spec.ddpg.reward_min == -5.0  # fmt: skip
-    assert resume(stored_before("d", reward_min=-10.0), collision_penalty=3.0).spec.ddpg.reward_min == -10.0  # fmt: skip
+    def resumed_min(run_dir):
+        return resume(run_dir, collision_penalty=3.0).spec.ddpg.reward_min
+
+    given = {"scenario": "s2", "reward_min": -3.0}
+    assert resumed_min(stored_before("c", args=given, reward_min=-3.0)) == -3.0
+    # reward_min -4 at penalty 1, not given: left there by an earlier resume's
+    # rule (nothing followed while a bound was given); it follows now.
+    assert resumed_min(stored_before("c2", args={"scenario": "s2"}, reward_min=-4.0)) == -5.0
+    assert resumed_min(stored_before("c3", reward_min=-3.0)) == -5.0  # no args
+    assert resumed_min(stored_before("d", reward_min=-10.0)) == -10.0
     # Given on a resume of such a run (equal to the stored value), the bound is
     # recorded, so the next resume keeps it.
     run_dir = stored_before("e")
