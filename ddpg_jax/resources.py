@@ -16,8 +16,10 @@ The functions take duck-typed run specs (``.ddpg``, ``.episode_length``,
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import os
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -40,6 +42,10 @@ CPU_EVAL_COMPILE_SECONDS = 55.0
 # Share of the free memory a run may plan to use (XLA needs room of its own).
 MEMORY_HEADROOM = 0.9
 NO_ACCELERATOR = "No GPU/TPU found (JAX backend: cpu)"
+# A run trained on a GPU that ships with the project: the CPU notice offers
+# its evaluation, which shows a policy pick and place on this machine.
+TRAINED_EXAMPLE = Path(__file__).resolve().parents[1] / "benchmarks/trained/s1-sparse-2048envs"
+EXAMPLE_EPISODES = 1000
 
 
 def env_steps_per_epoch(spec) -> tuple[int, int]:
@@ -103,7 +109,24 @@ def cpu_notice(spec, small=None, replaced=()) -> str:
             + (f" It replaces the {', '.join(replaced)} given." if replaced else ""),
             "  Pass --allow-slow-cpu to run the requested configuration on CPU anyway.",
         ]
+        if example := trained_example_text():
+            lines.append(example)
     return "\n".join(lines)
+
+
+def trained_example_text(run_dir: Path = TRAINED_EXAMPLE) -> str | None:
+    """The CPU notice's offer to evaluate the shipped trained run; None without it."""
+    try:
+        spec = json.loads((run_dir / "config.json").read_text())["spec"]
+        length = int(spec["env_config"]["episode_length"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    seconds = estimate_cpu_eval_seconds(1, EXAMPLE_EPISODES * length)
+    return (
+        "  To see a policy trained on a GPU pick and place here, evaluate the one the "
+        f"project ships: python eval.py --run {os.path.relpath(run_dir)} --episodes "
+        f"{EXAMPLE_EPISODES} (~{duration(seconds)})."
+    )
 
 
 def cpu_resume_text(spec, epochs_left: int) -> str:
