@@ -16,7 +16,6 @@ The functions take duck-typed run specs (``.ddpg``, ``.episode_length``,
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import os
 from pathlib import Path
@@ -43,9 +42,13 @@ CPU_EVAL_COMPILE_SECONDS = 55.0
 MEMORY_HEADROOM = 0.9
 NO_ACCELERATOR = "No GPU/TPU found (JAX backend: cpu)"
 # A run trained on a GPU that ships with the project: the CPU notice offers
-# its evaluation, which shows a policy pick and place on this machine.
+# its evaluation, which shows a policy pick and place on this machine. Its
+# 1000 episodes took 141.8 s after a 43.6 s compile on the 2 cores
+# (2026-12-18): it runs on the scene file's physics (0.005 s x 8, contacts
+# uncapped), slower than the rates above.
 TRAINED_EXAMPLE = Path(__file__).resolve().parents[1] / "benchmarks/trained/s1-sparse-2048envs"
 EXAMPLE_EPISODES = 1000
+EXAMPLE_CPU_SECONDS = 185.0
 
 
 def env_steps_per_epoch(spec) -> tuple[int, int]:
@@ -116,16 +119,12 @@ def cpu_notice(spec, small=None, replaced=()) -> str:
 
 def trained_example_text(run_dir: Path = TRAINED_EXAMPLE) -> str | None:
     """The CPU notice's offer to evaluate the shipped trained run; None without it."""
-    try:
-        spec = json.loads((run_dir / "config.json").read_text())["spec"]
-        length = int(spec["env_config"]["episode_length"])
-    except (OSError, ValueError, KeyError, TypeError):
+    if not (run_dir / "config.json").is_file():
         return None
-    seconds = estimate_cpu_eval_seconds(1, EXAMPLE_EPISODES * length)
     return (
         "  To see a policy trained on a GPU pick and place here, evaluate the one the "
         f"project ships: python eval.py --run {os.path.relpath(run_dir)} --episodes "
-        f"{EXAMPLE_EPISODES} (~{duration(seconds)})."
+        f"{EXAMPLE_EPISODES} (~{duration(EXAMPLE_CPU_SECONDS)})."
     )
 
 

@@ -575,7 +575,7 @@ def test_cpu_without_accelerator_runs_a_small_fetch_config_unless_allowed(tmp_pa
     assert "--allow-slow-cpu" in setup.notice
     # It offers the shipped trained run's evaluation, by a path that exists.
     offer = setup.notice.splitlines()[-1]
-    assert "eval.py --run " in offer and "--episodes 1000 (~2 min)" in offer
+    assert "eval.py --run " in offer and "--episodes 1000 (~3 min)" in offer
     named = Path(offer.split("--run ")[1].split()[0])
     assert (named / "config.json").is_file() and named.resolve() == resources.TRAINED_EXAMPLE
     assert resources.trained_example_text(tmp_path) is None  # no run there: no offer
