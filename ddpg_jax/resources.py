@@ -16,6 +16,7 @@ The functions take duck-typed run specs (``.ddpg``, ``.episode_length``,
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import os
 from pathlib import Path
@@ -38,6 +39,14 @@ CPU_COMPILE_SECONDS = 65.0
 # 37.6 s. The slower, S2, prices any Fetch evaluation.
 CPU_EVAL_ENV_STEPS_PER_S = 1100.0
 CPU_EVAL_COMPILE_SECONDS = 55.0
+# The learner on the same 2 cores (2026-12-18, train.py --env point, 40
+# updates an epoch): 13.2 s an epoch at batch 16384, 3.7 s at 4096, so about
+# 20 us a sampled transition with the default (256, 256, 256) networks; other
+# sizes scale with their multiply-adds. PointReach itself steps ~300k env
+# steps/s (2048 envs, one update an epoch) and compiles in ~3 s.
+CPU_UPDATE_SECONDS_PER_SAMPLE = 2.0e-5
+CPU_POINT_ENV_STEPS_PER_S = 300_000.0
+CPU_POINT_COMPILE_SECONDS = 3.0
 # Share of the free memory a run may plan to use (XLA needs room of its own).
 MEMORY_HEADROOM = 0.9
 NO_ACCELERATOR = "No GPU/TPU found (JAX backend: cpu)"
@@ -63,10 +72,42 @@ def run_env_steps(spec, epochs: int | None = None) -> int:
     return epochs * sum(env_steps_per_epoch(spec))
 
 
+def run_updates(spec, epochs: int | None = None) -> int:
+    """Learner updates (each a batch of ``batch_size``) of ``epochs`` epochs."""
+    epochs = spec.epochs if epochs is None else epochs
+    return epochs * spec.ddpg.n_cycles * spec.ddpg.n_batches
+
+
+def _network_macs(hidden) -> int:
+    """Rough multiply-adds of one network pass (inputs and outputs of ~32 values)."""
+    return sum(a * b for a, b in itertools.pairwise(hidden)) + 32 * sum(hidden)
+
+
+def update_seconds(ddpg) -> float:
+    """One learner update on this CPU (a batch of ``batch_size``)."""
+    scale = _network_macs(ddpg.hidden_sizes) / _network_macs((256, 256, 256))
+    return ddpg.batch_size * CPU_UPDATE_SECONDS_PER_SAMPLE * scale
+
+
 def estimate_cpu_seconds(spec, epochs: int | None = None) -> float:
-    """Wall time of a Fetch run on this CPU: two compiles plus the env steps of
-    ``epochs`` epochs (default: all of the run's)."""
-    return 2 * CPU_COMPILE_SECONDS + run_env_steps(spec, epochs) / CPU_ENV_STEPS_PER_S
+    """Wall time of a run on this CPU: two compiles, the env steps and the learner
+    updates of ``epochs`` epochs (default: all of the run's)."""
+    point = getattr(spec, "env", "fetch") == "point"
+    compile_s, rate = (
+        (CPU_POINT_COMPILE_SECONDS, CPU_POINT_ENV_STEPS_PER_S)
+        if point
+        else (CPU_COMPILE_SECONDS, CPU_ENV_STEPS_PER_S)
+    )
+    steps = run_env_steps(spec, epochs) / rate
+    return 2 * compile_s + steps + run_updates(spec, epochs) * update_seconds(spec.ddpg)
+
+
+def _cost_line(spec, epochs: int | None = None) -> str:
+    """'N env steps and M updates of batch B: ~T' (two compiles included)."""
+    return (
+        f"{run_env_steps(spec, epochs):,} env steps and {run_updates(spec, epochs):,} updates "
+        f"of batch {spec.ddpg.batch_size:,}: ~{duration(estimate_cpu_seconds(spec, epochs))}"
+    )
 
 
 def duration(seconds: float) -> str:
@@ -89,12 +130,10 @@ def cpu_notice(spec, small=None, replaced=()) -> str:
     ``replaced``: the flags given that it replaces, as "--num-envs 256"."""
     cfg = spec.ddpg
     lines = [
-        f"{NO_ACCELERATOR}. MJX on CPU runs ~{CPU_ENV_STEPS_PER_S:.0f} env-steps/s:",
+        f"{NO_ACCELERATOR}. {_cpu_rates(spec)}:",
         f"  the requested run ({count(spec.epochs, 'epoch')} x {count(cfg.n_cycles, 'cycle')} x "
         f"{cfg.episodes_per_cycle} envs x {spec.episode_length} steps, plus "
-        f"{cfg.n_test_rollouts} test episodes per epoch) is "
-        f"{run_env_steps(spec):,} env steps: "
-        f"~{duration(estimate_cpu_seconds(spec))}.",
+        f"{cfg.n_test_rollouts} test episodes per epoch) is {_cost_line(spec)}.",
     ]
     if small is not None:
         scfg = small.ddpg
@@ -112,9 +151,21 @@ def cpu_notice(spec, small=None, replaced=()) -> str:
             + (f" It replaces the {', '.join(replaced)} given." if replaced else ""),
             "  Pass --allow-slow-cpu to run the requested configuration on CPU anyway.",
         ]
-        if example := trained_example_text():
+        if getattr(spec, "env", "fetch") == "fetch" and (example := trained_example_text()):
             lines.append(example)
     return "\n".join(lines)
+
+
+def _cpu_rates(spec) -> str:
+    env = (
+        f"PointReach steps ~{CPU_POINT_ENV_STEPS_PER_S:,.0f}"
+        if getattr(spec, "env", "fetch") == "point"
+        else f"MJX runs ~{CPU_ENV_STEPS_PER_S:.0f}"
+    )
+    return (
+        f"On this CPU {env} env-steps/s and an update of batch {spec.ddpg.batch_size:,} "
+        f"takes ~{update_seconds(spec.ddpg):.2g} s"
+    )
 
 
 def trained_example_text(run_dir: Path = TRAINED_EXAMPLE) -> str | None:
@@ -132,9 +183,8 @@ def cpu_resume_text(spec, epochs_left: int) -> str:
     """What resuming a Fetch run for ``epochs_left`` more epochs costs without an accelerator."""
     return (
         f"{NO_ACCELERATOR}: the {count(epochs_left, 'epoch')} left of this run "
-        f"({spec.ddpg.num_envs} envs) are {run_env_steps(spec, epochs_left):,} env "
-        f"steps, ~{duration(estimate_cpu_seconds(spec, epochs_left))} at "
-        f"~{CPU_ENV_STEPS_PER_S:.0f} env-steps/s"
+        f"({spec.ddpg.num_envs} envs) are {_cost_line(spec, epochs_left)}, two compiles "
+        f"included ({_cpu_rates(spec)[0].lower()}{_cpu_rates(spec)[1:]})"
     )
 
 

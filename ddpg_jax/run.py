@@ -249,7 +249,7 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
             raise RunError(f"{run_dir} holds a run with another configuration: {e}") from None
         _check_divisible(requested, devices)
         notices = [_curriculum_notice(requested, changes)]
-        if backend == "cpu" and requested.env == "fetch":
+        if backend == "cpu":
             notices.insert(0, _cpu_resume_notice(requested, run_dir, allow_slow_cpu))
         return Setup(
             spec=requested,
@@ -266,7 +266,7 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
     spec = build_spec(options)
     spec_after(spec, spec.epochs, new_run=True)  # each stage is a valid config, and a change
     notice = None
-    if backend == "cpu" and spec.env == "fetch":
+    if backend == "cpu":
         replace = not allow_slow_cpu and resources.estimate_cpu_seconds(spec) > SLOW_CPU_SECONDS
         small = small_cpu_spec(spec) if replace else None
         notice = resources.cpu_notice(spec, small, _shrunk_flags(options, spec, small))

@@ -603,6 +603,26 @@ def test_cpu_without_accelerator_runs_a_small_fetch_config_unless_allowed(tmp_pa
     assert "It replaces the --num-envs 256, --epochs 50 given." in notice  # batch 32 is kept
 
 
+def test_cpu_prices_the_learner_updates_and_checks_the_point_env_too(tmp_path):
+    """Few env steps do not make a run cheap: 2 epochs of the default learner are
+    20,000 updates of batch 16,384 (~0.33 s each on 2 cores, RESULTS.md), hours."""
+    few_steps = {"num_envs": 2, "epochs": 2, "n_test_rollouts": 2, "run_dir": str(tmp_path / "a")}
+    setup = run_lib.plan_run(few_steps, backend="cpu")
+    assert "20,000 updates of batch 16,384" in setup.notice and "Running a small" in setup.notice
+    assert setup.spec.ddpg.n_batches == 4  # shrunk, not 2000 updates a cycle for hours
+    assert 0.2 < resources.update_seconds(default_config()) < 0.5
+    half = dataclasses.replace(default_config(), batch_size=8192)
+    assert resources.update_seconds(half) == pytest.approx(resources.update_seconds(default_config()) / 2)  # fmt: skip
+    # The toy env gets the same check and the same small configuration.
+    point = run_lib.plan_run({"env": "point", "run_dir": str(tmp_path / "p")}, backend="cpu")
+    assert point.notice.startswith("No GPU/TPU found") and "PointReach steps" in point.notice
+    assert "Running a small" in point.notice and point.spec.ddpg.num_envs == 2
+    assert "eval.py --run" not in point.notice  # the Fetch policy's offer is for Fetch runs
+    sized = {"env": "point", "num_envs": 16, "n_batches": 20, "batch_size": 256, "epochs": 3}
+    small = run_lib.plan_run({**sized, "run_dir": str(tmp_path / "q")}, backend="cpu")
+    assert "Running a small" not in small.notice and small.spec.ddpg.n_batches == 20  # ~8 s
+
+
 def test_cpu_resume_of_a_gpu_sized_run_is_refused_unless_allowed(tmp_path):
     """A resume cannot shrink to a small run, so on CPU it says what it costs and asks."""
     run_dir = tmp_path / "c1"
