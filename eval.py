@@ -135,6 +135,7 @@ def check_cpu_cost(args, episodes: int) -> None:
     if args.allow_slow_cpu or jax.default_backend() != "cpu":
         return
     steps = runs = 0
+    cost_steps = 0.0
     for run_dir in args.run:
         _, spec = trained.read_run_spec(Path(run_dir))
         if spec.env != "fetch" or (
@@ -143,8 +144,10 @@ def check_cpu_cost(args, episodes: int) -> None:
         ):
             continue
         steps, runs = steps + episodes * spec.episode_length, runs + 1
-    if runs and resources.estimate_cpu_eval_seconds(runs, steps) > run_lib.SLOW_CPU_SECONDS:
-        raise run_lib.RunError(resources.cpu_eval_text(episodes, steps, runs, fewer=1000))
+        cost_steps += resources.eval_cost_steps(spec, episodes)
+    if runs and resources.estimate_cpu_eval_seconds(runs, cost_steps) > run_lib.SLOW_CPU_SECONDS:
+        text = resources.cpu_eval_text(episodes, steps, runs, fewer=1000, cost_steps=cost_steps)
+        raise run_lib.RunError(text)
 
 
 def _progress():

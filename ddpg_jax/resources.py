@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import json
 import math
 import os
 from pathlib import Path
@@ -36,8 +37,11 @@ CPU_ENV_STEPS_PER_S = 400.0
 CPU_COMPILE_SECONDS = 65.0
 # eval.py on the same 2 cores, 1000 episodes in one chunk (2026-12-17, no JAX
 # cache): S2 ran 1,130 env-steps/s after a 55.5 s compile, S1 1,504 after
-# 37.6 s. The slower, S2, prices any Fetch evaluation.
+# 37.6 s, both on the default physics (5 substeps). The slower, S2, prices any
+# Fetch evaluation, scaled by the run's substeps: the S1 run on the scene
+# file's 8 ran 705 env-steps/s (2026-12-18), 1100 x 5/8 = 688.
 CPU_EVAL_ENV_STEPS_PER_S = 1100.0
+CPU_EVAL_SUBSTEPS = 5
 CPU_EVAL_COMPILE_SECONDS = 55.0
 # The learner on the same 2 cores (2026-12-18, train.py --env point, 40
 # updates an epoch): 13.2 s an epoch at batch 16384, 3.7 s at 4096, so about
@@ -51,13 +55,10 @@ CPU_POINT_COMPILE_SECONDS = 3.0
 MEMORY_HEADROOM = 0.9
 NO_ACCELERATOR = "No GPU/TPU found (JAX backend: cpu)"
 # A run trained on a GPU that ships with the project: the CPU notice offers
-# its evaluation, which shows a policy pick and place on this machine. Its
-# 1000 episodes took 141.8 s after a 43.6 s compile on the 2 cores
-# (2026-12-18): it runs on the scene file's physics (0.005 s x 8, contacts
-# uncapped), slower than the rates above.
+# its evaluation, which shows a policy pick and place on this machine (1000
+# episodes: 3 min 10 s on the 2 cores, 2026-12-18).
 TRAINED_EXAMPLE = Path(__file__).resolve().parents[1] / "benchmarks/trained/s1-sparse-2048envs"
 EXAMPLE_EPISODES = 1000
-EXAMPLE_CPU_SECONDS = 185.0
 
 
 def env_steps_per_epoch(spec) -> tuple[int, int]:
@@ -170,12 +171,18 @@ def _cpu_rates(spec) -> str:
 
 def trained_example_text(run_dir: Path = TRAINED_EXAMPLE) -> str | None:
     """The CPU notice's offer to evaluate the shipped trained run; None without it."""
-    if not (run_dir / "config.json").is_file():
+    from ddpg_jax.spec import RunError, spec_from_config  # spec imports mjx_fetch
+
+    path = run_dir / "config.json"
+    try:
+        spec = spec_from_config(json.loads(path.read_text()), path)
+    except (OSError, ValueError, RunError):
         return None
+    seconds = estimate_cpu_eval_seconds(1, eval_cost_steps(spec, EXAMPLE_EPISODES))
     return (
         "  To see a policy trained on a GPU pick and place here, evaluate the one the "
         f"project ships: python eval.py --run {os.path.relpath(run_dir)} --episodes "
-        f"{EXAMPLE_EPISODES} (~{duration(EXAMPLE_CPU_SECONDS)})."
+        f"{EXAMPLE_EPISODES} (~{duration(seconds)})."
     )
 
 
@@ -188,23 +195,38 @@ def cpu_resume_text(spec, epochs_left: int) -> str:
     )
 
 
-def estimate_cpu_eval_seconds(runs: int, steps: int) -> float:
+def eval_cost_steps(spec, episodes: int) -> float:
+    """A Fetch run's evaluation of ``episodes`` episodes in env steps of the
+    default physics: its own steps scaled by its substeps (the cost of a step)."""
+    substeps = _import_env_config()(**spec.env_config).n_substeps
+    return episodes * spec.episode_length * substeps / CPU_EVAL_SUBSTEPS
+
+
+def _import_env_config():
+    from mjx_fetch.config import EnvConfig
+
+    return EnvConfig
+
+
+def estimate_cpu_eval_seconds(runs: int, steps: float) -> float:
     """Wall time on this CPU of evaluating ``runs`` Fetch runs, ``steps`` env steps in
     all: one compile a run and the steps, at S2's measured rates."""
     return runs * CPU_EVAL_COMPILE_SECONDS + steps / CPU_EVAL_ENV_STEPS_PER_S
 
 
-def cpu_eval_text(episodes: int, steps: int, runs: int, fewer: int) -> str:
+def cpu_eval_text(episodes: int, steps: int, runs: int, fewer: int, cost_steps: float) -> str:
     """What evaluating ``runs`` Fetch runs on ``episodes`` episodes (``steps`` env
-    steps in all) costs without an accelerator, and what ``fewer`` episodes would."""
+    steps in all, ``cost_steps`` of them in default-physics steps: eval_cost_steps)
+    costs without an accelerator, and what ``fewer`` episodes would."""
 
     def cost(n):
-        return duration(estimate_cpu_eval_seconds(runs, steps * n // episodes))
+        return duration(estimate_cpu_eval_seconds(runs, cost_steps * n / episodes))
 
     of_runs = f" for each of {runs} runs" if runs > 1 else ""
     return (
         f"{NO_ACCELERATOR}: {count(episodes, 'episode')}{of_runs} are {steps:,} env steps, "
-        f"~{cost(episodes)} at ~{CPU_EVAL_ENV_STEPS_PER_S:,.0f} env-steps/s; pass --episodes "
+        f"~{cost(episodes)} at ~{CPU_EVAL_ENV_STEPS_PER_S:,.0f} env-steps/s (the default "
+        f"physics' {CPU_EVAL_SUBSTEPS} substeps; more cost more); pass --episodes "
         f"{fewer} (~{cost(fewer)}) for a smaller check, or --allow-slow-cpu to run them here"
     )
 

@@ -29,6 +29,7 @@ DENSE_ONLY_FIELDS = ("c1", "c2", "dense_obstacle_term")
 # (FetchPickAndPlace checks that its model has them).
 XML_OBSTACLE_RADIUS = 0.03
 XML_BLOCK_HALF_SIZE = 0.025
+XML_TIMESTEP = 0.005  # and the substeps it makes, for cost estimates (n_substeps)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -161,6 +162,12 @@ class EnvConfig:
             value = getattr(self, name)
             if value is not None and (not isinstance(value, int) or value < 1):
                 raise ValueError(f"{name} must be a positive int or None, got {value!r}")
+
+    @property
+    def n_substeps(self) -> int:
+        """Physics steps per control step (control_dt / timestep, or the XML's)."""
+        timestep = XML_TIMESTEP if self.timestep is None else self.timestep
+        return int(round(self.control_dt / timestep))
 
     @property
     def resolved_obstacle_radius(self) -> float:

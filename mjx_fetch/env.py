@@ -125,6 +125,11 @@ class FetchPickAndPlace:
         m = self.mj_model
         self.n_substeps = int(round(config.control_dt / m.opt.timestep))
         self.dt = self.n_substeps * float(m.opt.timestep)
+        if self.n_substeps != config.n_substeps:
+            raise RuntimeError(
+                f"the scene's timestep {m.opt.timestep:g} gives {self.n_substeps} substeps, "
+                f"EnvConfig {config.n_substeps} (XML_TIMESTEP): update mjx_fetch/config.py"
+            )
 
         body = lambda name: m.body(name).id
         self._gripper_body = body("gripper_link")

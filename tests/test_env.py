@@ -374,7 +374,7 @@ def test_max_contact_points_caps_every_condim_group():
     assert per_condim(uncapped) == [0, 11, 0, 20, 8]
 
 
-def test_default_physics_is_the_fast_variant_and_xml_physics_the_scene_file():
+def test_default_physics_is_the_fast_variant_and_xml_physics_the_scene_file(monkeypatch):
     from mjx_fetch.config import PHYSICS_VARIANTS
 
     fast = FetchPickAndPlace(EnvConfig())
@@ -382,6 +382,14 @@ def test_default_physics_is_the_fast_variant_and_xml_physics_the_scene_file():
     xml = FetchPickAndPlace(EnvConfig(**PHYSICS_VARIANTS["xml"]))
     assert xml.n_substeps == 8 and abs(xml.dt - 0.04) < 1e-9
     assert EnvConfig(**PHYSICS_VARIANTS["dt0.008x5,contacts12"]) == EnvConfig()
+    # EnvConfig knows the substeps before any model (CPU cost estimates use it);
+    # the env checks that its scene agrees.
+    assert (EnvConfig().n_substeps, xml.config.n_substeps) == (5, 8)
+    import mjx_fetch.config
+
+    monkeypatch.setattr(mjx_fetch.config, "XML_TIMESTEP", 0.004)
+    with pytest.raises(RuntimeError, match="gives 8 substeps, EnvConfig 10"):
+        FetchPickAndPlace(EnvConfig(**PHYSICS_VARIANTS["xml"]))
 
 
 def test_reset_computes_positions_only_and_the_next_step_does_not_miss_the_rest(s2):
