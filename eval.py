@@ -174,9 +174,16 @@ def _video(args) -> int:
             f"--video-episodes must be a positive int, got {args.video_episodes}"
         )
     video.video_path(args.video)  # a bad name fails before anything loads
+    width, height = args.video_size
+    if width < 1 or height < 1:
+        raise run_lib.RunError(f"--video-size must be positive, got {width}x{height}")
+    if str(args.video).lower().endswith(".mp4") and (width % 2 or height % 2):
+        raise run_lib.RunError(
+            f"--video-size: an .mp4 needs an even width and height (H.264), got "
+            f"{width}x{height}; write a .gif for odd sizes"
+        )
     video.select_gl_backend()
     policy = trained.load_policy(run_dir, args.epoch)
-    width, height = args.video_size
     result = video.render_video(
         policy, args.video, episodes=args.video_episodes, seed=args.seed, height=height, width=width
     )

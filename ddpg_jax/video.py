@@ -340,7 +340,7 @@ def write_video(path: str | Path, frames, fps: float) -> int:
                 fps=fps,
                 codec="libx264",
                 quality=7,
-                macro_block_size=16,
+                macro_block_size=2,  # H.264's 4:2:0 needs even sizes; no rescale to 16s
                 ffmpeg_log_level="error",
             ) as writer:
                 for frame in frames:

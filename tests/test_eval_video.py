@@ -32,7 +32,7 @@ from ddpg_jax.training import init_train_state
 
 ROOT = Path(__file__).resolve().parents[1]
 T = 5
-SIZE = (64, 48)  # width, height
+SIZE = (72, 40)  # width, height: even, not multiples of 16 (no rescaling for H.264)
 
 
 def _load(name: str, path: Path):
@@ -211,6 +211,9 @@ def test_video_failures_are_one_line(s1_run, tmp_path, monkeypatch):
     _fails(["--run", s1_run, "--video", tmp_path / "v.avi"], "write .mp4 or .gif")
     _fails(["--run", s1_run, "--run", s1_run, "--video", tmp_path / "v.mp4"], "takes one --run")
     _fails(["--run", s1_run, "--video", tmp_path / "v.mp4", "--video-size", "big"], "--video-size")
+    odd = ["--run", s1_run, "--video", tmp_path / "v.mp4", "--video-size", "161x120"]
+    _fails(odd, "an .mp4 needs an even width and height")
+    _fails(["--run", s1_run, "--video", tmp_path / "v.gif", "--video-size", "0x10"], "positive")
     _fails(["--run", s1_run, "--video", tmp_path / "v.mp4", "--video-episodes", 0], "positive")
     _fails(["--run", tmp_path / "nope", "--video", tmp_path / "v.mp4"], "no such run directory")
     monkeypatch.setattr(video, "_probe", lambda name: f"no {name} here")
