@@ -191,7 +191,8 @@ def _video(args) -> int:
         print(f"note: {result['notice']}", file=sys.stderr)
     outcomes = ", ".join(result["outcomes"])
     print(
-        f"wrote {result['path']}: {result['episodes']} episodes x {result['frames_per_episode']} "
+        f"wrote {result['path']}: {resources.count(result['episodes'], 'episode')} x "
+        f"{result['frames_per_episode']} "
         f"frames at {result['fps']:g} fps ({width}x{height}, MUJOCO_GL={result['gl_backend']}); "
         f"outcomes: {outcomes}"
     )
