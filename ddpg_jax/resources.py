@@ -131,7 +131,7 @@ def cpu_notice(spec, small=None, replaced=()) -> str:
     ``replaced``: the flags given that it replaces, as "--num-envs 256"."""
     cfg = spec.ddpg
     lines = [
-        f"{NO_ACCELERATOR}. {_cpu_rates(spec)}:",
+        f"{NO_ACCELERATOR}; on this CPU {_cpu_rates(spec)}:",
         f"  the requested run ({count(spec.epochs, 'epoch')} x {count(cfg.n_cycles, 'cycle')} x "
         f"{cfg.episodes_per_cycle} envs x {spec.episode_length} steps, plus "
         f"{cfg.n_test_rollouts} test episodes per epoch) is {_cost_line(spec)}.",
@@ -158,13 +158,14 @@ def cpu_notice(spec, small=None, replaced=()) -> str:
 
 
 def _cpu_rates(spec) -> str:
+    """'MJX runs ~400 env-steps/s and an update of batch B takes ~T s' (this CPU's)."""
     env = (
         f"PointReach steps ~{CPU_POINT_ENV_STEPS_PER_S:,.0f}"
         if getattr(spec, "env", "fetch") == "point"
         else f"MJX runs ~{CPU_ENV_STEPS_PER_S:.0f}"
     )
     return (
-        f"On this CPU {env} env-steps/s and an update of batch {spec.ddpg.batch_size:,} "
+        f"{env} env-steps/s and an update of batch {spec.ddpg.batch_size:,} "
         f"takes ~{update_seconds(spec.ddpg):.2g} s"
     )
 
@@ -187,30 +188,27 @@ def trained_example_text(run_dir: Path = TRAINED_EXAMPLE) -> str | None:
 
 
 def cpu_resume_text(spec, epochs_left: int) -> str:
-    """What resuming a Fetch run for ``epochs_left`` more epochs costs without an accelerator."""
+    """What resuming a run for ``epochs_left`` more epochs costs without an accelerator."""
     return (
         f"{NO_ACCELERATOR}: the {count(epochs_left, 'epoch')} left of this run "
         f"({spec.ddpg.num_envs} envs) are {_cost_line(spec, epochs_left)}, two compiles "
-        f"included ({_cpu_rates(spec)[0].lower()}{_cpu_rates(spec)[1:]})"
+        f"included (on this CPU {_cpu_rates(spec)})"
     )
 
 
 def eval_cost_steps(spec, episodes: int) -> float:
     """A Fetch run's evaluation of ``episodes`` episodes in env steps of the
     default physics: its own steps scaled by its substeps (the cost of a step)."""
-    substeps = _import_env_config()(**spec.env_config).n_substeps
+    from mjx_fetch.config import EnvConfig  # mjx_fetch imports mujoco: only when asked
+
+    substeps = EnvConfig(**spec.env_config).n_substeps
     return episodes * spec.episode_length * substeps / CPU_EVAL_SUBSTEPS
 
 
-def _import_env_config():
-    from mjx_fetch.config import EnvConfig
-
-    return EnvConfig
-
-
 def estimate_cpu_eval_seconds(runs: int, steps: float) -> float:
-    """Wall time on this CPU of evaluating ``runs`` Fetch runs, ``steps`` env steps in
-    all: one compile a run and the steps, at S2's measured rates."""
+    """Wall time on this CPU of evaluating ``runs`` Fetch runs, ``steps`` env steps of
+    the default physics in all (eval_cost_steps): one compile a run and the steps,
+    at S2's measured rates."""
     return runs * CPU_EVAL_COMPILE_SECONDS + steps / CPU_EVAL_ENV_STEPS_PER_S
 
 
