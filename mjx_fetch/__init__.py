@@ -2,6 +2,7 @@
 
 import contextlib
 import io
+import os
 
 from mjx_fetch import xla_cpu
 
@@ -11,8 +12,19 @@ xla_cpu.configure()  # before any JAX backend exists; see mjx_fetch/xla_cpu.py
 # backend is absent. Every entry point imports this package first (ddpg_jax
 # does, before brax), so importing mjx once here, quietly, keeps the stdout of
 # train.py, eval.py and the benchmark scripts (JSON) clean.
-with contextlib.redirect_stdout(io.StringIO()):
-    import mujoco.mjx  # noqa: E402, F401
+try:
+    with contextlib.redirect_stdout(io.StringIO()):
+        import mujoco.mjx  # noqa: E402, F401
+except (AttributeError, ImportError, OSError, RuntimeError) as e:
+    # mujoco starts the OpenGL backend MUJOCO_GL names at import; a missing
+    # library shows as PyOpenGL's "'NoneType' object has no attribute ...".
+    if not os.environ.get("MUJOCO_GL"):
+        raise
+    raise ImportError(
+        f"MUJOCO_GL={os.environ['MUJOCO_GL']}: mujoco could not start that OpenGL backend "
+        f"({type(e).__name__}: {e}); install its library, or unset MUJOCO_GL (only "
+        "eval.py --video renders, and it picks EGL or OSMesa itself)"
+    ) from e
 
 from mjx_fetch.config import EnvConfig  # noqa: E402
 from mjx_fetch.env import FetchPickAndPlace, State  # noqa: E402

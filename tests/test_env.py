@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -457,6 +459,22 @@ def test_importing_the_packages_prints_nothing_on_stdout():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout == ""
+    # A MUJOCO_GL that mujoco cannot start says so in its last line, not as
+    # PyOpenGL's "'NoneType' object has no attribute" (a missing libOSMesa).
+    env = {**os.environ, "MUJOCO_GL": "bogus"}
+    bad = subprocess.run(
+        [sys.executable, "-c", "import mjx_fetch"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
+    assert bad.returncode == 1
+    assert (
+        bad.stderr.strip()
+        .splitlines()[-1]
+        .startswith("ImportError: MUJOCO_GL=bogus: mujoco could not start that OpenGL backend")
+    ), bad.stderr[-2000:]
 
 
 def test_tracing_the_physics_warns_nothing():
