@@ -9,7 +9,7 @@
   to say how many envs or how large a buffer would fit. After compiling, XLA's
   own count of temporaries (:func:`compiled_temp_bytes`) refines it.
 
-The functions take duck-typed run specs (``.ddpg``, ``.episode_length``,
+The functions take duck-typed run specs (``.env``, ``.ddpg``, ``.episode_length``,
 ``.epochs``) and envs (the Fetch protocol).
 """
 
@@ -93,7 +93,7 @@ def update_seconds(ddpg) -> float:
 def estimate_cpu_seconds(spec, epochs: int | None = None) -> float:
     """Wall time of a run on this CPU: two compiles, the env steps and the learner
     updates of ``epochs`` epochs (default: all of the run's)."""
-    point = getattr(spec, "env", "fetch") == "point"
+    point = spec.env == "point"
     compile_s, rate = (
         (CPU_POINT_COMPILE_SECONDS, CPU_POINT_ENV_STEPS_PER_S)
         if point
@@ -152,7 +152,7 @@ def cpu_notice(spec, small=None, replaced=()) -> str:
             + (f" It replaces the {', '.join(replaced)} given." if replaced else ""),
             "  Pass --allow-slow-cpu to run the requested configuration on CPU anyway.",
         ]
-        if getattr(spec, "env", "fetch") == "fetch" and (example := trained_example_text()):
+        if spec.env == "fetch" and (example := trained_example_text()):
             lines.append(example)
     return "\n".join(lines)
 
@@ -161,7 +161,7 @@ def _cpu_rates(spec) -> str:
     """'MJX runs ~400 env-steps/s and an update of batch B takes ~T s' (this CPU's)."""
     env = (
         f"PointReach steps ~{CPU_POINT_ENV_STEPS_PER_S:,.0f}"
-        if getattr(spec, "env", "fetch") == "point"
+        if spec.env == "point"
         else f"MJX runs ~{CPU_ENV_STEPS_PER_S:.0f}"
     )
     return (

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import functools
 import importlib.util
 import io
 import json
@@ -751,11 +752,15 @@ def stored_s2_run(tmp_path: Path, **options) -> Path:
     return run_dir
 
 
+def plan_resume(run_dir: Path, **options) -> run_lib.Setup:
+    """The plan of a resume of ``run_dir`` with ``options``, as on a GPU (nothing runs)."""
+    return run_lib.plan_run({"resume": str(run_dir), **options}, backend="gpu")
+
+
 def test_a_resume_may_change_the_collision_penalty_and_the_spawn_only(tmp_path):
     run_dir = stored_s2_run(tmp_path)
 
-    def plan(**options):
-        return run_lib.plan_run({"resume": str(run_dir), **options}, backend="gpu")
+    plan = functools.partial(plan_resume, run_dir)
 
     assert plan().changes == {}
     raised = plan(collision_penalty=3.0)
@@ -783,15 +788,13 @@ def test_a_resume_may_change_the_collision_penalty_and_the_spawn_only(tmp_path):
 
 def test_a_resume_keeps_reward_bounds_that_were_given(tmp_path):
     run_dir = stored_s2_run(tmp_path, reward_min=-10.0)
-    setup = run_lib.plan_run({"resume": str(run_dir), "collision_penalty": 3.0}, backend="gpu")
+    setup = plan_resume(run_dir, collision_penalty=3.0)
     assert setup.spec.ddpg.reward_min == -10.0
     assert setup.changes == {"collision_penalty": (1.0, 3.0)}
 
 
 def test_a_given_bound_stays_even_where_it_equals_the_envs_and_the_other_follows(tmp_path):
-    def resume(run_dir, **options):
-        return run_lib.plan_run({"resume": str(run_dir), **options}, backend="gpu")
-
+    resume = plan_resume
     # -3 is the env's own bound at penalty 1, but it was given: it stays.
     equal = resume(stored_s2_run(tmp_path / "a", reward_min=-3.0), collision_penalty=3.0)
     assert equal.spec.ddpg.reward_min == -3.0
@@ -891,8 +894,7 @@ def test_curriculum_stages_move_into_the_spec_with_the_reward_bounds(tmp_path):
 def test_a_resume_keeps_the_schedule_and_says_what_it_overrides(tmp_path):
     run_dir = stored_s2_run(tmp_path, epochs=20, curriculum=[(5, {"collision_penalty": 3.0})])
 
-    def plan(**options):
-        return run_lib.plan_run({"resume": str(run_dir), **options}, backend="gpu")
+    plan = functools.partial(plan_resume, run_dir)
 
     assert plan().notice is None and plan().spec.pending_stages[0][0] == 5  # no checkpoint yet
     assert (
