@@ -90,15 +90,17 @@ def update_seconds(ddpg) -> float:
     return ddpg.batch_size * CPU_UPDATE_SECONDS_PER_SAMPLE * scale
 
 
+def _env_rates(spec) -> tuple[float, float]:
+    """(compile seconds, env steps per second) of the run's env on this CPU."""
+    if spec.env == "point":
+        return CPU_POINT_COMPILE_SECONDS, CPU_POINT_ENV_STEPS_PER_S
+    return CPU_COMPILE_SECONDS, CPU_ENV_STEPS_PER_S
+
+
 def estimate_cpu_seconds(spec, epochs: int | None = None) -> float:
     """Wall time of a run on this CPU: two compiles, the env steps and the learner
     updates of ``epochs`` epochs (default: all of the run's)."""
-    point = spec.env == "point"
-    compile_s, rate = (
-        (CPU_POINT_COMPILE_SECONDS, CPU_POINT_ENV_STEPS_PER_S)
-        if point
-        else (CPU_COMPILE_SECONDS, CPU_ENV_STEPS_PER_S)
-    )
+    compile_s, rate = _env_rates(spec)
     steps = run_env_steps(spec, epochs) / rate
     return 2 * compile_s + steps + run_updates(spec, epochs) * update_seconds(spec.ddpg)
 
@@ -159,13 +161,10 @@ def cpu_notice(spec, small=None, replaced=()) -> str:
 
 def _cpu_rates(spec) -> str:
     """'MJX runs ~400 env-steps/s and an update of batch B takes ~T s' (this CPU's)."""
-    env = (
-        f"PointReach steps ~{CPU_POINT_ENV_STEPS_PER_S:,.0f}"
-        if spec.env == "point"
-        else f"MJX runs ~{CPU_ENV_STEPS_PER_S:.0f}"
-    )
+    stepper = "PointReach steps" if spec.env == "point" else "MJX runs"
     return (
-        f"{env} env-steps/s and an update of batch {spec.ddpg.batch_size:,} "
+        f"{stepper} ~{_env_rates(spec)[1]:,.0f} env-steps/s and an update of batch "
+        f"{spec.ddpg.batch_size:,} "
         f"takes ~{update_seconds(spec.ddpg):.2g} s"
     )
 

@@ -794,13 +794,12 @@ def test_a_resume_keeps_reward_bounds_that_were_given(tmp_path):
 
 
 def test_a_given_bound_stays_even_where_it_equals_the_envs_and_the_other_follows(tmp_path):
-    resume = plan_resume
     # -3 is the env's own bound at penalty 1, but it was given: it stays.
-    equal = resume(stored_s2_run(tmp_path / "a", reward_min=-3.0), collision_penalty=3.0)
+    equal = plan_resume(stored_s2_run(tmp_path / "a", reward_min=-3.0), collision_penalty=3.0)
     assert equal.spec.ddpg.reward_min == -3.0
     assert equal.changes == {"collision_penalty": (1.0, 3.0)}
     # A given reward_max leaves reward_min the env's: it follows the penalty.
-    upper = resume(stored_s2_run(tmp_path / "b", reward_max=1.0), collision_penalty=3.0)
+    upper = plan_resume(stored_s2_run(tmp_path / "b", reward_max=1.0), collision_penalty=3.0)
     assert (upper.spec.ddpg.reward_min, upper.spec.ddpg.reward_max) == (-5.0, 1.0)
     assert upper.changes == {"collision_penalty": (1.0, 3.0), "reward_min": (-3.0, -5.0)}
     # A curriculum stage follows the same rule.
@@ -812,7 +811,7 @@ def test_a_given_bound_stays_even_where_it_equals_the_envs_and_the_other_follows
     # The env's bound may not move past a given one: one line, not a traceback.
     crossed = stored_s2_run(tmp_path / "x", collision_penalty=3.0, reward_max=-4.0)
     with pytest.raises(run_lib.RunError, match=r"moves reward_min to -3.0, past the given --reward-max -4.0"):  # fmt: skip
-        resume(crossed, collision_penalty=1.0)
+        plan_resume(crossed, collision_penalty=1.0)
     point = spec_lib.build_spec({
         "env": "point", "action_cost": 0.5, "reward_max": -1.5, "epochs": 4,
         "curriculum": [(2, {"action_cost": 0.0})],
@@ -834,7 +833,7 @@ def test_a_given_bound_stays_even_where_it_equals_the_envs_and_the_other_follows
         return run_dir
 
     def resumed_min(run_dir):
-        return resume(run_dir, collision_penalty=3.0).spec.ddpg.reward_min
+        return plan_resume(run_dir, collision_penalty=3.0).spec.ddpg.reward_min
 
     given = {"scenario": "s2", "reward_min": -3.0}
     assert resumed_min(stored_before("c", args=given, reward_min=-3.0)) == -3.0
@@ -846,11 +845,11 @@ def test_a_given_bound_stays_even_where_it_equals_the_envs_and_the_other_follows
     # Given on a resume of such a run (equal to the stored value), the bound is
     # recorded, so the next resume keeps it.
     run_dir = stored_before("e")
-    pinned = resume(run_dir, reward_min=-3.0)
+    pinned = plan_resume(run_dir, reward_min=-3.0)
     assert pinned.spec.given_bounds == ("reward_min",) and pinned.changes == {}
     run_lib._record_resume(pinned, json.loads((run_dir / "config.json").read_text()), 1)
     assert json.loads((run_dir / "config.json").read_text())["spec"]["given_bounds"] == ["reward_min"]  # fmt: skip
-    assert resume(run_dir, collision_penalty=3.0).spec.ddpg.reward_min == -3.0
+    assert plan_resume(run_dir, collision_penalty=3.0).spec.ddpg.reward_min == -3.0
 
 
 def test_curriculum_stages_move_into_the_spec_with_the_reward_bounds(tmp_path):
