@@ -244,8 +244,9 @@ def main(argv: list[str] | None = None) -> int:
                     f"episodes in {record['eval_seconds']:.1f} s "
                     f"(+{record['compile_seconds']:.1f} s compile); wrote eval.json, eval.md"
                 )
-            if note := evaluation.unstable_note(record):
-                print(f"{run_dir}: {note}")
+            for note in (evaluation.unstable_note(record), evaluation.band_note(record)):
+                if note:
+                    print(f"{run_dir}: {note}")
             records.append(record)
     except (UsageError, run_lib.RunError) as e:
         print(f"error: {e}", file=sys.stderr)

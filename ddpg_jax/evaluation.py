@@ -14,7 +14,11 @@ differently in the last bit, which can move a borderline episode.
 
 Table I columns: success, failed to reach and collision (S2 only), which sum
 to 100 %; each with a 95 % Wilson score interval. Also the mean final
-block-target distance and episodes/s (compile time excluded).
+block-target distance and episodes/s (compile time excluded). For an env that
+says where its targets lie (``env.target_band`` and ``env.TARGET_BANDS``: the
+Fetch env's on the table, in the air below the success radius, above it), the
+success rate within each band too, ``by_target_band`` (:func:`band_split`): a
+policy that pushes the block and never lifts it succeeds only in the first two.
 
 Runs of one configuration trained from different seeds (the same
 ``config_digest``) get a summary row, :func:`seed_summaries`: mean, sample
@@ -104,6 +108,40 @@ def outcome_table(outcomes: dict[str, np.ndarray], has_obstacle: bool) -> dict:
     }
 
 
+def band_split(is_success, band, names: Sequence[str]) -> list[dict]:
+    """Success within each target band: [{band, episodes, success}] in band order.
+
+    ``band`` (n,) holds each episode's index into ``names``; ``success`` is a
+    :func:`proportion` of that band's episodes, None for a band without any.
+    """
+    success = np.asarray(is_success) > 0.5
+    band = np.asarray(band)
+    rows = []
+    for index, name in enumerate(names):
+        inside = band == index
+        n = int(inside.sum())
+        rows.append({
+            "band": name,
+            "episodes": n,
+            "success": proportion(int(success[inside].sum()), n) if n else None,
+        })  # fmt: skip
+    return rows
+
+
+def band_note(record: dict) -> str | None:
+    """A line with the success rate in each target band, None without bands."""
+    rows = record.get("by_target_band")
+    if not rows:
+        return None
+    cells = [
+        f"{row['band']} {row['success']['percent']:.2f}% of {row['episodes']}"
+        if row["success"]
+        else f"{row['band']}: none"
+        for row in rows
+    ]
+    return "success by target: " + "; ".join(cells)
+
+
 # ------------------------------------------------------------ the unroll
 
 
@@ -176,6 +214,8 @@ def make_chunk_fn(env, config, chunk: int) -> Callable:
                 final.obs["achieved_goal"] - final.obs["desired_goal"], axis=-1
             )
         out = {"is_success": metrics["is_success"], "distance": distance}
+        if hasattr(env, "target_band"):
+            out["target_band"] = env.target_band(final.obs["desired_goal"])
         for name in ("failed_to_reach", "collided", "physics_unstable"):
             if name in metrics:
                 out[name] = metrics[name]
@@ -222,6 +262,10 @@ def evaluate_policy(
     }  # the padding past `episodes` is dropped here
 
     table = outcome_table(outcomes, spec.has_obstacle)
+    if "target_band" in outcomes:
+        table["by_target_band"] = band_split(
+            outcomes["is_success"], outcomes["target_band"], env.TARGET_BANDS
+        )
     distance = outcomes["distance"].astype(np.float64)
     unstable = outcomes.get("physics_unstable", np.zeros(episodes))
     return {

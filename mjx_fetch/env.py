@@ -62,6 +62,11 @@ ROBOT_GEOMS = (
     "l_finger",
 )
 ACTION_SCALE = 0.05  # metres of mocap displacement per unit action
+# Where a target lies (FetchPickAndPlace.target_band): on the table, in the air but
+# within the success radius of the table (pushing the block there can succeed), or
+# higher (only a lifted block succeeds). Index = band.
+TARGET_BANDS = ("on the table", "in the air, below the success radius", "in the air, above it")
+TABLE_TARGET_TOLERANCE = 1e-4  # m: a target this close to the table counts as on it
 GRIPPER_QUAT_DELTA = (1.0, 0.0, 1.0, 0.0)  # added to the body quat, then normalised
 SETTLE_STEPS = 10  # control steps of settling at construction, as the reference
 PARKED_OBSTACLE_Z = -1.0  # S1: the obstacle waits below the floor
@@ -118,6 +123,8 @@ class State:
 
 class FetchPickAndPlace:
     """The pick-and-place task with scenario S1 (no obstacle) or S2 (moving obstacle)."""
+
+    TARGET_BANDS = TARGET_BANDS  # the names of target_band's values
 
     def __init__(self, config: EnvConfig | None = None, xml_path: str | Path | None = None):
         self.config = config = config if config is not None else EnvConfig()
@@ -288,6 +295,19 @@ class FetchPickAndPlace:
         in_air = c.target_in_the_air & (jax.random.uniform(k_air) < c.target_air_probability)
         z = self.height_offset + jnp.where(in_air, lift, 0.0)
         return jnp.concatenate([xy, z[None]]).astype(jnp.float32)
+
+    def target_band(self, goal: jax.Array) -> jax.Array:
+        """The :data:`TARGET_BANDS` index (int32) of targets ``goal`` (..., 3).
+
+        A target's height above the block's resting height decides: under
+        :data:`TABLE_TARGET_TOLERANCE` it is on the table (an in-air target
+        drawn that low, probability 2e-4 at the default height range, counts
+        as on it too); under ``distance_threshold`` a block pushed under it
+        succeeds; above, the block must be lifted.
+        """
+        lift = goal[..., 2] - self.height_offset
+        band = jnp.where(lift < self.config.distance_threshold, 1, 2)
+        return jnp.where(lift < TABLE_TARGET_TOLERANCE, 0, band).astype(jnp.int32)
 
     def _obstacle_y_bounds(self):
         y0, span = float(self.initial_gripper_pos[1]), self.config.obstacle_y_half_span

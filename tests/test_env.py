@@ -11,6 +11,7 @@ import pytest
 from conftest import BATCH
 
 from mjx_fetch import EnvConfig, FetchPickAndPlace, compute_reward, expert_action
+from mjx_fetch.env import TABLE_TARGET_TOLERANCE
 from mjx_fetch.rewards import NO_OBSTACLE_DISTANCE
 
 T = 100
@@ -106,6 +107,16 @@ def test_reset_distributions_within_ranges(s2):
     assert (lift >= -1e-6).all() and (lift <= c.target_height_max + 1e-6).all()
     on_table = np.mean(np.abs(lift) < 1e-6)
     assert abs(on_table - 0.5) < 0.04, on_table  # in the air with p = 0.5
+    # target_band: on the table, in the air under the success radius (the uniform
+    # height puts 0.5 * 0.05 / 0.45 = 5.6 % there), or above it.
+    band = np.asarray(env.target_band(jnp.asarray(goal)))
+    assert (band[np.abs(lift) < 1e-6] == 0).all()  # every target on the table
+    np.testing.assert_array_equal(band == 0, lift < TABLE_TARGET_TOLERANCE)  # + 1 in 5000 low
+    assert abs(np.mean(band == 1) - 0.5 * c.distance_threshold / c.target_height_max) < 0.015
+    np.testing.assert_array_equal(band == 2, lift >= c.distance_threshold)
+    hand = np.array([[1.3, 0.7, env.height_offset + z] for z in (0.0, 0.049, 0.051, 0.4)])
+    np.testing.assert_array_equal(env.target_band(jnp.asarray(hand, jnp.float32)), [0, 1, 2, 2])
+    assert len(env.TARGET_BANDS) == 3
     pos = np.asarray(obstacle["pos"])
     lo, hi = env._obstacle_y_bounds()
     assert (np.abs(pos[:, 0] - g[0]) <= c.obstacle_x_range + 1e-6).all()

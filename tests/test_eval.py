@@ -198,6 +198,20 @@ def test_seed_summaries_average_runs_that_differ_only_in_seed():
 # ------------------------------------------------------------ a real run
 
 
+def test_band_split_counts_success_within_each_target_band():
+    success = np.array([1, 0, 1, 1, 0, 0, 1], np.float32)
+    band = np.array([0, 0, 0, 2, 2, 2, 0])
+    rows = evaluation.band_split(success, band, ("table", "low", "high"))
+    assert [(r["band"], r["episodes"]) for r in rows] == [("table", 4), ("low", 0), ("high", 3)]
+    assert rows[0]["success"]["count"] == 3 and rows[0]["success"]["percent"] == 75.0
+    assert rows[1]["success"] is None  # no episode in the band
+    assert rows[2]["success"]["count"] == 1
+    assert rows[2]["success"]["percent"] == pytest.approx(100 / 3)
+    note = evaluation.band_note({"by_target_band": rows})
+    assert note == "success by target: table 75.00% of 4; low: none; high 33.33% of 3"
+    assert evaluation.band_note({}) is None
+
+
 def test_eval_writes_json_and_markdown_and_leaves_checkpoints_alone(run_dir):
     before = snapshot(run_dir / "checkpoints")
     code, out, err = evaluate("--run", run_dir, "--episodes", 100, "--chunk", 64, "--compare-paper")
@@ -209,6 +223,7 @@ def test_eval_writes_json_and_markdown_and_leaves_checkpoints_alone(run_dir):
         assert key in record, key
     assert record["episodes"] == 100 and record["checkpoint_epoch"] == 1
     assert record["collision"] is None and record["paper"] is None  # PointReach: no case
+    assert "by_target_band" not in record and "success by target" not in out  # no bands
     for column in ("success", "failed_to_reach"):
         value = record[column]
         assert 0 <= value["ci95"][0] <= value["percent"] <= value["ci95"][1] <= 100
