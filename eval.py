@@ -35,6 +35,7 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+import time
 from pathlib import Path
 
 from ddpg_jax import evaluation, plots, reference_eval, resources, trained, video
@@ -150,13 +151,36 @@ def check_cpu_cost(args, episodes: int) -> None:
         raise run_lib.RunError(text)
 
 
+LINE_SECONDS = 30.0  # progress lines in a log: at most one this often
+
+
 def _progress():
+    """A tqdm bar on a terminal; elsewhere (a log file) plain lines, _progress_lines."""
+    if not sys.stderr.isatty():
+        return _progress_lines
     from tqdm import tqdm
 
     def bar(iterable, **kwargs):
-        return tqdm(iterable, file=sys.stderr, leave=False, disable=None, **kwargs)
+        return tqdm(iterable, file=sys.stderr, leave=False, **kwargs)
 
     return bar
+
+
+def _progress_lines(iterable, total: int | None = None, desc: str = "", unit: str = "it", **_):
+    """Progress as plain lines: after the last item, and at most one per LINE_SECONDS."""
+    total = len(iterable) if total is None else total
+    start = last = time.perf_counter()
+    for done, item in enumerate(iterable, 1):
+        yield item
+        now = time.perf_counter()
+        if done == total or now - last >= LINE_SECONDS:
+            last, elapsed = now, now - start
+            left = elapsed / done * (total - done)
+            print(
+                f"{desc}: {unit} {done}/{total} done, {elapsed:.0f} s (~{left:.0f} s left)",
+                file=sys.stderr,
+                flush=True,
+            )
 
 
 def _one_run(args, what: str) -> str:

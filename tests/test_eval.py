@@ -224,6 +224,7 @@ def test_eval_writes_json_and_markdown_and_leaves_checkpoints_alone(run_dir):
     assert record["episodes"] == 100 and record["checkpoint_epoch"] == 1
     assert record["collision"] is None and record["paper"] is None  # PointReach: no case
     assert "by_target_band" not in record and "success by target" not in out  # no bands
+    assert "chunk 2/2 done" in err  # progress as lines when stderr is not a terminal
     for column in ("success", "failed_to_reach"):
         value = record[column]
         assert 0 <= value["ci95"][0] <= value["percent"] <= value["ci95"][1] <= 100
