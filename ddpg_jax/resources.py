@@ -1,15 +1,16 @@
 """What a run will cost before it starts: wall time on CPU, and device memory.
 
-* CPU time: MJX on a CPU runs a few hundred env steps per second, so a
-  Fetch run sized for a GPU would take days there; :func:`estimate_cpu_seconds`
-  says how long, for train.py to refuse it and run a small one.
+* CPU time: MJX on a CPU runs a few hundred env steps per second at a few
+  envs, up to about two thousand at hundreds, so a Fetch run sized for a GPU
+  would take days there; :func:`estimate_cpu_seconds` says how long, for
+  train.py to refuse it and run a small one.
 * Memory: :func:`estimate_memory` sizes the replay buffer, the learner state
   and the rollouts from shapes alone (nothing is allocated), to compare with
   :func:`available_memory` (the device's free memory, or the host's on CPU) and
   to say how many envs or how large a buffer would fit. After compiling, XLA's
   own count of temporaries (:func:`compiled_temp_bytes`) refines it.
 
-The functions take duck-typed run specs (``.env``, ``.ddpg``, ``.episode_length``,
+The functions take duck-typed run specs (``.env``, ``.ddpg``, ``.episode_length``, ``.has_obstacle``,
 ``.epochs``) and envs (the Fetch protocol).
 """
 
@@ -29,11 +30,17 @@ import numpy as np
 from ddpg_jax import replay as replay_lib
 from ddpg_jax.config import DDPGConfig
 
-# MJX on a 2-core CPU, measured here for the Fetch scene with XLA's CPU
-# fusion emitters off (mjx_fetch/xla_cpu.py; with them on it was 3.1 at 4 envs):
-# ~400 env steps per second; the epoch and the evaluation of S2 compile in
-# 132 s together (2026-12-16, one tiny run of train.py, the two in parallel).
-CPU_ENV_STEPS_PER_S = 400.0
+# MJX on a 2-core CPU, the Fetch scene with XLA's CPU fusion emitters off
+# (mjx_fetch/xla_cpu.py): a vmapped step of n envs takes about
+# CPU_STEP_SECONDS + n * CPU_STEP_SECONDS_PER_ENV in S1, S2 CPU_S2_SLOWDOWN
+# times that. Fitted to S1 at 50 and 250 envs, 1,763 and 1,989 env-steps/s
+# (2026-12-18, benchmarks/epoch_profile.py --preset paper), and S2 at 4 envs,
+# ~400 (2026-12-16, one tiny run of train.py); the slowdown is eval.py's S2/S1
+# ratio below (1504 / 1130). The epoch and the evaluation of S2 compile in
+# 132 s together (2026-12-16, the two in parallel).
+CPU_STEP_SECONDS = 5.6e-3
+CPU_STEP_SECONDS_PER_ENV = 4.7e-4
+CPU_S2_SLOWDOWN = 1.33
 CPU_COMPILE_SECONDS = 65.0
 # eval.py on the same 2 cores, 1000 episodes in one chunk (2026-12-17, no JAX
 # cache): S2 ran 1,130 env-steps/s after a 55.5 s compile, S1 1,504 after
@@ -46,9 +53,12 @@ CPU_EVAL_COMPILE_SECONDS = 55.0
 # The learner on the same 2 cores (2026-12-18, train.py --env point, 40
 # updates an epoch): 13.2 s an epoch at batch 16384, 3.7 s at 4096, so about
 # 20 us a sampled transition with the default (256, 256, 256) networks; other
-# sizes scale with their multiply-adds. PointReach itself steps ~300k env
-# steps/s (2048 envs, one update an epoch) and compiles in ~3 s.
+# sizes scale with their multiply-adds. Small batches pay ~2 ms an update on
+# top (6.1-7.8 ms an update of 256 in the paper preset's cycle, 2026-12-18,
+# RESULTS.md). PointReach itself steps ~300k env steps/s (2048 envs, one
+# update an epoch) and compiles in ~3 s.
 CPU_UPDATE_SECONDS_PER_SAMPLE = 2.0e-5
+CPU_UPDATE_OVERHEAD_SECONDS = 2.0e-3
 CPU_POINT_ENV_STEPS_PER_S = 300_000.0
 CPU_POINT_COMPILE_SECONDS = 3.0
 # Share of the free memory a run may plan to use (XLA needs room of its own).
@@ -87,22 +97,34 @@ def _network_macs(hidden) -> int:
 def update_seconds(ddpg) -> float:
     """One learner update on this CPU (a batch of ``batch_size``)."""
     scale = _network_macs(ddpg.hidden_sizes) / _network_macs((256, 256, 256))
-    return ddpg.batch_size * CPU_UPDATE_SECONDS_PER_SAMPLE * scale
+    return CPU_UPDATE_OVERHEAD_SECONDS + ddpg.batch_size * CPU_UPDATE_SECONDS_PER_SAMPLE * scale
 
 
-def _env_rates(spec) -> tuple[float, float]:
-    """(compile seconds, env steps per second) of the run's env on this CPU."""
+def env_steps_per_s(spec, envs: int) -> float:
+    """The run's env on this CPU, stepping ``envs`` envs at once (see CPU_STEP_SECONDS)."""
     if spec.env == "point":
-        return CPU_POINT_COMPILE_SECONDS, CPU_POINT_ENV_STEPS_PER_S
-    return CPU_COMPILE_SECONDS, CPU_ENV_STEPS_PER_S
+        return CPU_POINT_ENV_STEPS_PER_S
+    slowdown = CPU_S2_SLOWDOWN if spec.has_obstacle else 1.0
+    return envs / ((CPU_STEP_SECONDS + envs * CPU_STEP_SECONDS_PER_ENV) * slowdown)
+
+
+def _compile_seconds(spec) -> float:
+    return CPU_POINT_COMPILE_SECONDS if spec.env == "point" else CPU_COMPILE_SECONDS
 
 
 def estimate_cpu_seconds(spec, epochs: int | None = None) -> float:
-    """Wall time of a run on this CPU: two compiles, the env steps and the learner
-    updates of ``epochs`` epochs (default: all of the run's)."""
-    compile_s, rate = _env_rates(spec)
-    steps = run_env_steps(spec, epochs) / rate
-    return 2 * compile_s + steps + run_updates(spec, epochs) * update_seconds(spec.ddpg)
+    """Wall time of a run on this CPU: two compiles, the env steps (training at
+    ``num_envs`` envs, the test episodes all at once) and the learner updates of
+    ``epochs`` epochs (default: all of the run's)."""
+    epochs = spec.epochs if epochs is None else epochs
+    train, test = env_steps_per_epoch(spec)
+    steps = epochs * (
+        train / env_steps_per_s(spec, spec.ddpg.num_envs)
+        + test / env_steps_per_s(spec, spec.ddpg.n_test_rollouts)
+    )
+    return (
+        2 * _compile_seconds(spec) + steps + run_updates(spec, epochs) * update_seconds(spec.ddpg)
+    )
 
 
 def _cost_line(spec, epochs: int | None = None) -> str:
@@ -160,12 +182,12 @@ def cpu_notice(spec, small=None, replaced=()) -> str:
 
 
 def _cpu_rates(spec) -> str:
-    """'MJX runs ~400 env-steps/s and an update of batch B takes ~T s' (this CPU's)."""
+    """'MJX runs ~R env-steps/s at N envs and an update of batch B takes ~T s' (this CPU's)."""
+    envs = spec.ddpg.num_envs
     stepper = "PointReach steps" if spec.env == "point" else "MJX runs"
     return (
-        f"{stepper} ~{_env_rates(spec)[1]:,.0f} env-steps/s and an update of batch "
-        f"{spec.ddpg.batch_size:,} "
-        f"takes ~{update_seconds(spec.ddpg):.2g} s"
+        f"{stepper} ~{env_steps_per_s(spec, envs):,.0f} env-steps/s at {envs:,} envs and an "
+        f"update of batch {spec.ddpg.batch_size:,} takes ~{update_seconds(spec.ddpg):.2g} s"
     )
 
 

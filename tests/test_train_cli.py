@@ -613,7 +613,10 @@ def test_cpu_prices_the_learner_updates_and_checks_the_point_env_too(tmp_path):
     assert setup.spec.ddpg.n_batches == 4  # shrunk, not 2000 updates a cycle for hours
     assert 0.2 < resources.update_seconds(default_config()) < 0.5
     half = dataclasses.replace(default_config(), batch_size=8192)
-    assert resources.update_seconds(half) == pytest.approx(resources.update_seconds(default_config()) / 2)  # fmt: skip
+    overhead = resources.CPU_UPDATE_OVERHEAD_SECONDS  # an update's cost past its samples
+    assert resources.update_seconds(half) - overhead == pytest.approx(
+        (resources.update_seconds(default_config()) - overhead) / 2
+    )
     # The toy env gets the same check and the same small configuration.
     point = run_lib.plan_run({"env": "point", "run_dir": str(tmp_path / "p")}, backend="cpu")
     assert point.notice.startswith("No GPU/TPU found") and "PointReach steps" in point.notice
@@ -622,6 +625,19 @@ def test_cpu_prices_the_learner_updates_and_checks_the_point_env_too(tmp_path):
     sized = {"env": "point", "num_envs": 16, "n_batches": 20, "batch_size": 256, "epochs": 3}
     small = run_lib.plan_run({**sized, "run_dir": str(tmp_path / "q")}, backend="cpu")
     assert "Running a small" not in small.notice and small.spec.ddpg.n_batches == 20  # ~8 s
+
+
+def test_cpu_estimate_of_the_paper_preset_matches_the_run_trained_on_these_cores(tmp_path):
+    """benchmarks/trained/paper-s1-sparse-250envs took 9374 s on the 2 cores by its
+    own clock (RESULTS.md); the estimate, fitted to one cycle's profile and not to
+    this run, lands within 15% of it. S2 steps slower, fewer envs at once slower."""
+    paper = {"preset": "paper", "num_envs": 250, "n_cycles": 10, "allow_slow_cpu": True}
+    s1 = run_lib.plan_run({**paper, "run_dir": str(tmp_path / "a")}, backend="cpu")
+    assert resources.estimate_cpu_seconds(s1.spec) == pytest.approx(9374, rel=0.15)
+    assert "env-steps/s at 250 envs" in s1.notice.splitlines()[0]
+    s2 = run_lib.plan_run({**paper, "scenario": "s2", "run_dir": str(tmp_path / "b")}, backend="cpu")  # fmt: skip
+    assert resources.env_steps_per_s(s2.spec, 250) < resources.env_steps_per_s(s1.spec, 250)
+    assert resources.env_steps_per_s(s1.spec, 4) < resources.env_steps_per_s(s1.spec, 250) / 2
 
 
 def test_cpu_resume_of_a_gpu_sized_run_is_refused_unless_allowed(tmp_path):
