@@ -10,8 +10,8 @@
   to say how many envs or how large a buffer would fit. After compiling, XLA's
   own count of temporaries (:func:`compiled_temp_bytes`) refines it.
 
-The functions take duck-typed run specs (``.env``, ``.ddpg``, ``.episode_length``, ``.has_obstacle``,
-``.epochs``) and envs (the Fetch protocol).
+The functions take duck-typed run specs (``.env``, ``.ddpg``, ``.episode_length``,
+``.has_obstacle``, ``.epochs``) and envs (the Fetch protocol).
 """
 
 from __future__ import annotations
