@@ -337,6 +337,7 @@ class Console:
         self.has_obstacle = has_obstacle
         self.total = 0
         self.bar = None
+        self.last_epoch: int | None = None  # the last epoch line printed (its checkpoint saved)
 
     def message(self, text: str) -> None:
         self._write(text)
@@ -357,6 +358,7 @@ class Console:
     def epoch(self, record: dict) -> None:
         if self.bar is not None:
             self.bar.update(1)
+        self.last_epoch = record["epoch"]
         self._write(format_epoch(record, self.total, self.has_obstacle))
 
     def close(self) -> None:
@@ -391,9 +393,16 @@ def main(argv: list[str] | None = None) -> int:
         console.close()
         print(f"error: {e}", file=sys.stderr)
         return e.exit_code
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # outside the epoch loop, whose signals stop it gracefully
         console.close()
-        print("error: interrupted before the first epoch (no new checkpoint)", file=sys.stderr)
+        if console.last_epoch is None:
+            print("error: interrupted before the first epoch (no new checkpoint)", file=sys.stderr)
+        else:
+            print(
+                f"error: interrupted after the training loop, whose last epoch "
+                f"({console.last_epoch}) is checkpointed",
+                file=sys.stderr,
+            )
         return 130
     console.close()
     if result.stopped_by is not None:

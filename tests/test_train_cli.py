@@ -478,6 +478,7 @@ def test_sigint_ends_after_the_epoch_with_a_checkpoint_that_resume_picks_up(tmp_
         *POINT,
         "--epochs",
         "100000",
+        "--allow-slow-cpu",  # the CPU guard would run its one-epoch check instead
         "--run-dir",
         str(run_dir),
     ]
@@ -514,6 +515,31 @@ def test_sigint_ends_after_the_epoch_with_a_checkpoint_that_resume_picks_up(tmp_
     assert code == 0, err
     assert f"restoring epoch {done}" in out and "holds no replay buffer" in out
     assert csv_epochs(run_dir)[-1] == done + 1
+
+
+@pytest.mark.parametrize("epochs_printed", [0, 2])
+def test_a_ctrl_c_outside_the_epoch_loop_says_which_checkpoint_is_left(
+    monkeypatch, tmp_path, jax_cache, epochs_printed
+):
+    # Outside the loop (compiling, or closing after its last epoch) SIGINT is
+    # Python's KeyboardInterrupt; the message must not claim that nothing was saved
+    # once an epoch line (printed after its checkpoint) is out.
+    def train_then_interrupted(setup, console):
+        console.start(0, 2)
+        for epoch in range(1, epochs_printed + 1):
+            console.epoch(
+                {"epoch": epoch, "env_steps": 0, "loss/actor": 0.0, "loss/critic": 0.0}
+                | {"q/policy": 0.0, "env_steps_per_s": 1.0}
+            )
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(run_lib, "train", train_then_interrupted)
+    code, out, err = cli(*POINT, "--epochs", 2, "--run-dir", tmp_path / "run", cache=jax_cache)
+    assert code == 130
+    if epochs_printed:
+        assert "interrupted after the training loop, whose last epoch (2) is checkpointed" in err
+    else:
+        assert "interrupted before the first epoch (no new checkpoint)" in err
 
 
 def test_the_first_signal_names_the_checkpoint_a_second_one_would_leave(capsys):
