@@ -497,8 +497,13 @@ def seed_summaries(records: Sequence[dict]) -> list[dict]:
 
     Groups the records of distinct runs by (config_digest, episodes, eval
     seed); a group with two or more training seeds gives one summary: ``{"case", "runs",
-    "train_seeds", "episodes", "n", column: {"mean", "sd", "min", "max"} or
-    None}``. Records without a digest (older eval.json files) are left out.
+    "train_seeds", "epochs", "copies_left_out", "episodes", "n", column: {"mean", "sd",
+    "min", "max"} or None}``. Each training seed counts once: of several runs of one seed
+    (a copied or resumed run dir), the one at the latest checkpoint epoch, and the others'
+    names go to ``copies_left_out``. The digest leaves the epoch budget out, so seeds
+    stopped by a time limit at different epochs share a summary; ``epochs`` lists each
+    seed's checkpoint epoch, and the table shows them. Records without a digest (older
+    eval.json files) are left out.
     """
     groups: dict[tuple, dict[str, dict]] = {}
     for record in records:
@@ -508,14 +513,26 @@ def seed_summaries(records: Sequence[dict]) -> list[dict]:
         groups.setdefault(key, {})[str(record["run_dir"])] = record
     summaries = []
     for (_, episodes, _), by_run in groups.items():
-        members = list(by_run.values())
-        if len({m.get("train_seed") for m in members}) < 2:
+        by_seed: dict = {}
+        copies = []
+        for record in by_run.values():
+            kept = by_seed.get(record.get("train_seed"))
+            if kept is not None and record["checkpoint_epoch"] <= kept["checkpoint_epoch"]:
+                copies.append(record)
+                continue
+            if kept is not None:
+                copies.append(kept)
+            by_seed[record.get("train_seed")] = record
+        members = list(by_seed.values())
+        if len(members) < 2:
             continue  # one run, or copies of one seed's run
         first = members[0]
         summary = {
             "case": _case_text(first),
             "runs": [Path(m["run_dir"]).name for m in members],
             "train_seeds": [m.get("train_seed") for m in members],
+            "epochs": [m["checkpoint_epoch"] for m in members],
+            "copies_left_out": [Path(m["run_dir"]).name for m in copies],
             "episodes": episodes,
             "n": len(members),
         }
@@ -557,10 +574,14 @@ def _summary_cell(column: dict | None) -> str:
 
 def summary_row(summary: dict) -> list[str]:
     seeds = ", ".join(str(s) for s in summary["train_seeds"])
+    label = f"mean ± sd (min-max) of {summary['n']} runs (seeds {seeds})"
+    if summary["copies_left_out"]:
+        label += f"; same-seed copies left out: {', '.join(summary['copies_left_out'])}"
+    epochs = sorted(set(summary["epochs"]))
     return [
-        f"mean ± sd (min-max) of {summary['n']} runs (seeds {seeds})",
+        label,
         summary["case"],
-        "-",
+        str(epochs[0]) if len(epochs) == 1 else ", ".join(str(e) for e in summary["epochs"]),
         f"{summary['episodes']} each",
         *(_summary_cell(summary[name]) for name in COLUMNS),
         "-",

@@ -186,13 +186,30 @@ def test_seed_summaries_average_runs_that_differ_only_in_seed():
     assert summary["success"] == {"mean": 92.0, "sd": 2.0, "min": 90.0, "max": 94.0}
     assert summary["collision"]["mean"] == pytest.approx(3.0)
     assert summary["collision"]["sd"] == pytest.approx(1.0)
+    assert summary["epochs"] == [5, 5, 5] and summary["copies_left_out"] == []
     table = evaluation.markdown_table(records[:3])
-    assert "| mean ± sd (min-max) of 3 runs (seeds 0, 1, 2) | s2 sparse | - | 100 each |" in table
+    assert "| mean ± sd (min-max) of 3 runs (seeds 0, 1, 2) | s2 sparse | 5 | 100 each |" in table
     assert "92.000 ± 2.000 (90.000-94.000)" in table
     # One seed's copies, or S1 records (no collision column), give no / an n/a column.
     assert evaluation.seed_summaries([_record("a", 0, 90), _record("a2", 0, 91)]) == []
     (s1,) = evaluation.seed_summaries([_record("a", 0, 90), _record("b", 1, 91)])
     assert s1["collision"] is None and evaluation.summary_row(s1)[6] == "n/a"
+
+
+def test_a_seed_copied_under_another_run_dir_counts_once_at_its_latest_epoch():
+    # A copy of seed 0's run, and seed 0 resumed further, beside seed 1: n is 2, not 3.
+    copy = _record("a-copy", 0, 90)
+    resumed = {**_record("a-resumed", 0, 96), "checkpoint_epoch": 9}
+    for records in ([_record("a", 0, 90), copy, _record("b", 1, 60)],
+                    [_record("a", 0, 90), resumed, copy, _record("b", 1, 60)]):  # fmt: skip
+        (summary,) = evaluation.seed_summaries(records)
+        assert summary["n"] == 2 and summary["train_seeds"] == [0, 1]
+    assert summary["runs"] == ["a-resumed", "b"] and summary["epochs"] == [9, 5]
+    assert sorted(summary["copies_left_out"]) == ["a", "a-copy"]
+    assert summary["success"]["mean"] == 78.0
+    assert summary["success"]["sd"] == pytest.approx(25.4558, abs=1e-4)  # sd of (96, 60)
+    row = evaluation.summary_row(summary)
+    assert row[0].endswith("same-seed copies left out: a, a-copy") and row[2] == "9, 5"
 
 
 # ------------------------------------------------------------ a real run
@@ -283,7 +300,7 @@ def test_runs_of_two_seeds_get_a_summary_row_and_reuse_reads_eval_json(
     code, out, err = evaluate("--run", run_dir, "--run", other, "--episodes", 30)
     assert code == 0, err
     summary = [line for line in out.splitlines() if line.startswith("| mean ± sd")]
-    assert len(summary) == 1 and "of 2 runs (seeds 0, 1) | point | - | 30 each |" in summary[0]
+    assert len(summary) == 1 and "of 2 runs (seeds 0, 1) | point | 1 | 30 each |" in summary[0]
     records = [json.loads((d / "eval.json").read_text()) for d in (run_dir, other)]
     assert [r["train_seed"] for r in records] == [0, 1]
     assert records[0]["config_digest"] == records[1]["config_digest"]
