@@ -3,8 +3,11 @@
 Both networks see ``concat(norm(observation), norm(goal))`` (the critic also
 the action, which needs no scaling since max_u = 1); weights are Glorot-uniform
 as in baselines (TF's xavier initializer), biases zero, activations ReLU.
-With ``compute_dtype`` bfloat16 the layers compute in bfloat16 on float32
-parameters (mixed precision); outputs are float32 either way.
+With ``compute_dtype`` bfloat16 the hidden layers compute in bfloat16 on
+float32 parameters (mixed precision); the output layers compute in float32
+either way, since bfloat16's 8-bit mantissa would round a Q-value near the
+sparse reward's -1/(1-γ) = -50 to steps of 0.25, as coarse as the TD errors
+the critic learns from.
 """
 
 from __future__ import annotations
@@ -41,7 +44,8 @@ class Actor(nn.Module):
     def __call__(self, x: jax.Array) -> jax.Array:
         for width in self.hidden_sizes:
             x = nn.relu(_dense(width, self.dtype)(x))
-        return jnp.tanh(_dense(self.action_size, self.dtype)(x)).astype(jnp.float32)
+        head = _dense(self.action_size, jnp.float32)
+        return jnp.tanh(head(x.astype(jnp.float32)))
 
 
 class Critic(nn.Module):
@@ -55,7 +59,7 @@ class Critic(nn.Module):
         x = jnp.concatenate([x, action], axis=-1)
         for width in self.hidden_sizes:
             x = nn.relu(_dense(width, self.dtype)(x))
-        return _dense(1, self.dtype)(x)[..., 0].astype(jnp.float32)
+        return _dense(1, jnp.float32)(x.astype(jnp.float32))[..., 0]
 
 
 @dataclasses.dataclass(frozen=True)

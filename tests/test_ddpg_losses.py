@@ -197,6 +197,25 @@ def test_bfloat16_networks_keep_float32_parameters_and_outputs():
     assert float(jnp.max(jnp.abs(q16 - q32))) > 0  # bfloat16 did compute
 
 
+def test_bfloat16_critic_head_keeps_float32_resolution_of_q():
+    """The output layer computes in float32: a Q of -31.3 is not rounded to
+    bfloat16's -31.25 (steps of 0.125 there), whatever the hidden layers do."""
+    bf16 = make_networks(OBS, GOAL, ACT, DDPGConfig(hidden_sizes=(8,), compute_dtype="bfloat16"))
+    _, critic = bf16.init(jax.random.PRNGKey(0))
+    head = critic["params"]["Dense_1"]
+    head["kernel"] = jnp.zeros_like(head["kernel"])
+    head["bias"] = jnp.full_like(head["bias"], -31.3)
+    assert float(jnp.asarray(-31.3, jnp.bfloat16)) == -31.25
+    q = bf16.q_value(
+        critic,
+        norm_lib.init_normalizer(OBS, GOAL),
+        jnp.ones((2, OBS)),
+        jnp.ones((2, GOAL)),
+        jnp.zeros((2, ACT)),
+    )
+    np.testing.assert_allclose(q, -31.3, rtol=1e-7)
+
+
 def test_compute_dtype_is_validated():
     with pytest.raises(ValueError, match="compute_dtype"):
         DDPGConfig(compute_dtype="float16")
