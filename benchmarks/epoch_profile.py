@@ -9,7 +9,10 @@ Each term is timed on the real code, compiled once, best of --repeats calls:
 * epoch@1:  the same epoch with n_batches = 1.
 
 Each term is printed (and written to --out, marked incomplete) as soon as it
-is measured, so a run stopped by a time limit keeps what it measured.
+is measured, so a run stopped by a time limit keeps what it measured, and
+``--resume PARTIAL.json`` measures only the terms that file lacks (same
+shape and card, else an error), e.g. the two epochs after a call that had
+time for the physics and the rollout only.
 
 From these: updates = (epoch - epoch@1) · n_batches / (n_batches - 1), one
 update's cost (HER sampling included), and the rest (buffer insertion,
@@ -18,6 +21,7 @@ normaliser update, the first update) = epoch@1 - rollout - one update.
     python benchmarks/epoch_profile.py --scenario s1 --num-envs 4096 --n-batches 1000
     python benchmarks/epoch_profile.py --num-envs 4 --steps 5 --n-batches 3 \\
         --batch-size 16 --buffer-size 400 --n-cycles 1 --repeats 1      # CPU smoke
+    python benchmarks/epoch_profile.py ... --resume profile.json       # the rest
 """
 
 from __future__ import annotations
@@ -64,49 +68,79 @@ def time_donating_epoch(train_epoch, state, n_cycles: int, repeats: int) -> tupl
     return first - best, best / n_cycles
 
 
-def profile(env_config: EnvConfig, config, repeats: int, progress=None) -> dict:
+def shape(env_config: EnvConfig, config) -> dict:
+    """What a profile is measured for: a partial one resumes only on the same."""
+    return {
+        "device": jax.devices()[0].device_kind,
+        "scenario": env_config.scenario,
+        "num_envs": config.num_envs,
+        "episode_length": env_config.episode_length,
+        "n_batches": config.n_batches,
+        "batch_size": config.batch_size,
+        "compute_dtype": config.compute_dtype,
+    }
+
+
+def resumable(known: dict, here: dict) -> str | None:
+    """Why the partial profile ``known`` cannot resume on ``here`` (a ``shape``), or None."""
+    if known.get("complete"):
+        return "that profile is complete already"
+    differ = [f"{k} {known.get(k)!r} (here {v!r})" for k, v in here.items() if known.get(k) != v]
+    return "measured for another shape or card: " + ", ".join(differ) if differ else None
+
+
+def profile(
+    env_config: EnvConfig, config, repeats: int, progress=None, known: dict | None = None
+) -> dict:
     """The four timings and the terms derived from them (seconds per cycle).
 
     ``progress(term, result)``, if given, is called after each timing with the
     partial result so far (``"complete": False``), so that a run cut short by
-    a time limit still leaves what it measured.
+    a time limit still leaves what it measured. ``known``, an earlier partial
+    result that ``resumable`` accepts, gives the timings it holds, and only
+    the others are measured.
     """
     env = FetchPickAndPlace(env_config)
     n, t = config.num_envs, env.episode_length
-    result = {
-        "device": jax.devices()[0].device_kind,
-        "scenario": env_config.scenario,
-        "num_envs": n,
-        "episode_length": t,
-        "n_batches": config.n_batches,
-        "batch_size": config.batch_size,
-        "compute_dtype": config.compute_dtype,
-        "complete": False,
-    }
+    result = {**shape(env_config, config), "complete": False}
+    if known:
+        names = ("physics_s", "rollout_s", "epoch_compile_s", "cycle_s", "resumed_from")
+        result.update({k: known[k] for k in names if k in known})
 
     def measured(term: str, **values) -> None:
         result.update(values)
         if progress is not None:
             progress(term, dict(result))
 
-    physics = measure_mjx(env_config.scenario, n, t, repeats, **_physics_overrides(env_config))
-    measured("physics", physics_s=n * t / physics["env_steps_per_s"])
-    rollout = jax.jit(
-        make_rollout(env, networks_for(env, config), make_explore(config)),
-        static_argnums=(3,),
-    )
-    fresh = init_train_state(jax.random.PRNGKey(0), env, config)
-    actor_params, normalizer = fresh.actor_params, fresh.normalizer
-    del fresh  # free its buffer before the epochs allocate theirs
-    _, rollout_s = best_time(
-        lambda i: rollout(actor_params, normalizer, jax.random.PRNGKey(i), n).episodes, repeats
-    )
-    measured("rollout", rollout_s=rollout_s)
-    epoch_compile, epoch_s = time_epoch(env, config, repeats)
-    measured("epoch", epoch_compile_s=epoch_compile, cycle_s=epoch_s)
+    if "physics_s" not in result:
+        physics = measure_mjx(env_config.scenario, n, t, repeats, **_physics_overrides(env_config))
+        measured("physics", physics_s=n * t / physics["env_steps_per_s"])
+    if "rollout_s" not in result:
+        rollout = jax.jit(
+            make_rollout(env, networks_for(env, config), make_explore(config)),
+            static_argnums=(3,),
+        )
+        fresh = init_train_state(jax.random.PRNGKey(0), env, config)
+        actor_params, normalizer = fresh.actor_params, fresh.normalizer
+        del fresh  # free its buffer before the epochs allocate theirs
+        _, rollout_s = best_time(
+            lambda i: rollout(actor_params, normalizer, jax.random.PRNGKey(i), n).episodes,
+            repeats,
+        )
+        measured("rollout", rollout_s=rollout_s)
+    if "cycle_s" not in result:
+        epoch_compile, epoch_s = time_epoch(env, config, repeats)
+        measured("epoch", epoch_compile_s=epoch_compile, cycle_s=epoch_s)
     _, epoch1_s = time_epoch(env, dataclasses.replace(config, n_batches=1), repeats)
     result.update(
-        derive(result["physics_s"], rollout_s, epoch_s, epoch1_s, config.n_batches, n * t),
+        derive(
+            result["physics_s"],
+            result["rollout_s"],
+            result["cycle_s"],
+            epoch1_s,
+            config.n_batches,
+            n * t,
+        ),
         complete=True,
     )
     return result
@@ -224,10 +258,28 @@ def configs(p: argparse.ArgumentParser, args) -> tuple[EnvConfig, object]:
 def main(argv=None):
     p = parser(__doc__)
     p.add_argument("--repeats", type=int, default=2)
+    p.add_argument(
+        "--resume",
+        metavar="PARTIAL_JSON",
+        help="an earlier run's --out (same flags, same card): measure only the terms it "
+        "lacks; the result goes to --out, else back to this file",
+    )
     args = p.parse_args(argv)
     if args.repeats < 1:
         p.error("--repeats must be positive")
     env_config, config = configs(p, args)
+    known = None
+    if args.resume:
+        try:
+            with open(args.resume) as f:
+                known = json.load(f)
+        except (OSError, ValueError) as e:
+            p.error(f"--resume {args.resume}: {e}")
+        why = resumable(known, shape(env_config, config))
+        if why:
+            p.error(f"--resume {args.resume}: {why}")
+        known.setdefault("resumed_from", args.resume)
+        args.out = args.out or args.resume
     start = time.perf_counter()
 
     def progress(term: str, partial: dict) -> None:
@@ -236,7 +288,7 @@ def main(argv=None):
         if args.out:
             write_json(partial, args.out)
 
-    report(profile(env_config, config, args.repeats, progress), args.out, print_table)
+    report(profile(env_config, config, args.repeats, progress, known), args.out, print_table)
 
 
 def write_json(result: dict, out: str) -> None:

@@ -148,6 +148,61 @@ def test_epoch_profile_keeps_each_term_it_measured_when_cut_short(monkeypatch, t
     assert full["update_ms"] == pytest.approx(1000 * (0.5 - 0.35) / 2)
 
 
+def test_epoch_profile_resumes_a_partial_one_measuring_only_what_it_lacks(
+    monkeypatch, tmp_path, capsys
+):
+    """``--resume PARTIAL`` keeps the terms the file holds and measures the rest;
+    a file of another shape or card, or a complete one, is refused."""
+    from benchmarks import epoch_profile
+
+    flags = ["--num-envs", "4", "--steps", "5", "--n-batches", "3", "--batch-size", "16",
+             "--buffer-size", "400", "--n-cycles", "1"]  # fmt: skip
+    env_config, config = epoch_profile.configs(*_parsed(flags))
+    partial = {**epoch_profile.shape(env_config, config), "complete": False,
+               "physics_s": 0.05, "rollout_s": 0.3}  # fmt: skip
+    path = tmp_path / "partial.json"
+    path.write_text(json.dumps(partial))
+
+    def not_again(*a, **k):
+        raise AssertionError("a term the partial profile holds was measured again")
+
+    monkeypatch.setattr(epoch_profile, "measure_mjx", not_again)
+    monkeypatch.setattr(epoch_profile, "best_time", not_again)
+    epochs = iter([(9.0, 0.5), (7.0, 0.35)])  # the full epoch, then the 1-update one
+    monkeypatch.setattr(epoch_profile, "time_epoch", lambda env, config, repeats: next(epochs))
+    epoch_profile.main([*flags, "--resume", str(path)])
+    assert [line.split("] ")[1].split()[0] for line in capsys.readouterr().out.splitlines()
+            if line.startswith("[")] == ["epoch"]  # fmt: skip
+    full = json.loads(path.read_text())  # written back to the file it resumed
+    assert full["complete"] is True and full["resumed_from"] == str(path)
+    assert (full["physics_s"], full["rollout_s"], full["cycle_s"]) == (0.05, 0.3, 0.5)
+    assert full["rest_s"] == pytest.approx(0.35 - 0.3 - (0.5 - 0.35) / 2)
+
+    assert_one_line_usage_error(
+        epoch_profile.main, [*flags, "--resume", str(path)], capsys, "complete already"
+    )
+    path.write_text(json.dumps({**partial, "device": "NVIDIA H100 80GB HBM3"}))
+    assert_one_line_usage_error(
+        epoch_profile.main, [*flags, "--resume", str(path)], capsys, "device 'NVIDIA H100"
+    )
+    path.write_text(json.dumps(partial))
+    assert_one_line_usage_error(
+        epoch_profile.main, [*flags[:-6], "--resume", str(path)], capsys, "batch_size 16"
+    )
+    assert_one_line_usage_error(
+        epoch_profile.main, [*flags, "--resume", str(tmp_path / "none.json")], capsys, "none.json"
+    )
+
+
+def _parsed(flags):
+    """(parser, args) of epoch_profile's command line ``flags``."""
+    from benchmarks import epoch_profile
+
+    p = epoch_profile.parser("")
+    p.add_argument("--repeats", type=int, default=2)
+    return p, p.parse_args(flags)
+
+
 def test_sweep_reports_each_case_and_a_failed_one(tmp_path):
     from benchmarks import sweep
 
