@@ -5,9 +5,10 @@ the action, which needs no scaling since max_u = 1); weights are Glorot-uniform
 as in baselines (TF's xavier initializer), biases zero, activations ReLU.
 With ``compute_dtype`` bfloat16 the hidden layers compute in bfloat16 on
 float32 parameters (mixed precision); the output layers compute in float32
-either way, since bfloat16's 8-bit mantissa would round a Q-value near the
-sparse reward's -1/(1-γ) = -50 to steps of 0.25, as coarse as the TD errors
-the critic learns from.
+either way, since bfloat16's 8-bit mantissa would round a Q-value between
+-32 and -64 to steps of 0.25 (0.5 below -64; the sparse return reaches
+-1/(1-γ), -50 at T = 50 and -100 at T = 100), as coarse as the TD errors the
+critic learns from.
 """
 
 from __future__ import annotations
