@@ -157,7 +157,8 @@ def test_epoch_profile_resumes_a_partial_one_measuring_only_what_it_lacks(
 
     flags = ["--num-envs", "4", "--steps", "5", "--n-batches", "3", "--batch-size", "16",
              "--buffer-size", "400", "--n-cycles", "1"]  # fmt: skip
-    env_config, config = epoch_profile.configs(*_parsed(flags))
+    p = epoch_profile.parser("")
+    env_config, config = epoch_profile.configs(p, p.parse_args(flags))
     partial = {**epoch_profile.shape(env_config, config), "complete": False,
                "physics_s": 0.05, "rollout_s": 0.3}  # fmt: skip
     path = tmp_path / "partial.json"
@@ -192,15 +193,6 @@ def test_epoch_profile_resumes_a_partial_one_measuring_only_what_it_lacks(
     assert_one_line_usage_error(
         epoch_profile.main, [*flags, "--resume", str(tmp_path / "none.json")], capsys, "none.json"
     )
-
-
-def _parsed(flags):
-    """(parser, args) of epoch_profile's command line ``flags``."""
-    from benchmarks import epoch_profile
-
-    p = epoch_profile.parser("")
-    p.add_argument("--repeats", type=int, default=2)
-    return p, p.parse_args(flags)
 
 
 def test_sweep_reports_each_case_and_a_failed_one(tmp_path):

@@ -8,6 +8,7 @@ PT=${PT:-240}
 DTYPE=${DTYPE:-float32}
 RESUME=${RESUME:-}
 json="$OUT/profile_$DTYPE.json" log="$OUT/profile_$DTYPE.log"
+: >"$log"  # the fallback below reads this call's log only
 start=$SECONDS
 profile() {
   timeout "$1" python3 benchmarks/epoch_profile.py --scenario s2 --num-envs 2048 --n-batches 2000 \
