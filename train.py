@@ -125,12 +125,16 @@ def optional(parse):
 SCALARS = {int: parse_int, float: float, str: str}
 
 
-def parse_stage(text: str) -> tuple[int, dict]:
-    """'25:collision-penalty=3,obstacle-clearance=0.03' -> (25, {field: value})."""
+def parse_stage(text: str) -> tuple:
+    """'25:collision-penalty=3,obstacle-clearance=0.03' -> (25, {field: value});
+    '25@0.8:collision-penalty=3' -> (25, {field: value}, 0.8), a stage that waits
+    for a test success of 0.8 (spec.stage_due)."""
     usage = argparse.ArgumentTypeError(
-        f"expected EPOCH:NAME=VALUE[,NAME=VALUE], e.g. 25:collision-penalty=3, got {text!r}"
+        "expected EPOCH[@TEST_SUCCESS]:NAME=VALUE[,NAME=VALUE], e.g. 25:collision-penalty=3 "
+        f"or 25@0.8:collision-penalty=3, got {text!r}"
     )
-    epoch, sep, assignments = text.partition(":")
+    when, sep, assignments = text.partition(":")
+    epoch, at, gate = when.partition("@")
     if not sep or not assignments:
         raise usage
     values = {}
@@ -146,8 +150,9 @@ def parse_stage(text: str) -> tuple[int, dict]:
         except ValueError:
             raise usage from None
     try:
-        return parse_int(epoch.strip()), values
-    except argparse.ArgumentTypeError:
+        begins = parse_int(epoch.strip())
+        return (begins, values, float(gate)) if at else (begins, values)
+    except (argparse.ArgumentTypeError, ValueError):
         raise usage from None
 
 
@@ -229,12 +234,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--curriculum",
         action="append",
         type=parse_stage,
-        metavar="EPOCH:NAME=VALUE[,NAME=VALUE]",
+        metavar="EPOCH[@TEST_SUCCESS]:NAME=VALUE[,NAME=VALUE]",
         help="after epoch EPOCH, train on with these --collision-penalty / "
         "--obstacle-clearance / --obstacle-block-clearance values (--env point: "
         "--action-cost), e.g. "
         "25:collision-penalty=3,obstacle-clearance=0.03 (repeatable; the state and the "
-        "buffer carry on, the epoch compiles again) [none]",
+        "buffer carry on, the epoch compiles again); with @TEST_SUCCESS, e.g. 25@0.8:..., "
+        "after the first epoch from EPOCH on whose test success reaches it [none]",
     )
     run.add_argument(
         "--save-buffer",

@@ -52,7 +52,7 @@ from ddpg_jax import parallel, resources
 from ddpg_jax import replay as replay_lib
 from ddpg_jax.checkpoint import Checkpointer, abstract_like
 from ddpg_jax.config import DDPGConfig
-from ddpg_jax.run_logging import MetricsCSV, TensorBoardLog
+from ddpg_jax.run_logging import MetricsCSV, TensorBoardLog, read_metrics_csv
 from ddpg_jax.spec import (
     DDPG_FIELDS,
     POINT_ENV_FIELDS,
@@ -71,6 +71,9 @@ from ddpg_jax.spec import (
     resumed_spec,
     spec_after,
     spec_from_config,
+    stage_due,
+    stage_gate,
+    stage_when,
 )
 from ddpg_jax.training import TrainState, env_steps, init_train_state, make_evaluate
 from ddpg_jax.training import make_train_epoch as _make_train_epoch
@@ -234,7 +237,10 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
         stored = spec_from_config(read_run_config(run_dir), run_dir / "config.json")
         # A stage whose epoch the checkpoint has passed (the process stopped as it
         # began) begins now, before the options: what they change wins.
-        stored, begun = spec_after(stored, _checkpointed_epoch(run_dir, stored))
+        epoch = _checkpointed_epoch(run_dir, stored)
+        stored, begun = spec_after(
+            stored, epoch, gated=True, test_success=test_success_at(run_dir, epoch)
+        )
         if "curriculum" in options:
             epochs = options.get("epochs", stored.epochs)
             given = check_curriculum(options["curriculum"], stored.env, epochs)
@@ -330,12 +336,21 @@ def _cpu_resume_notice(spec: RunSpec, run_dir: Path, allow_slow_cpu: bool) -> st
 def _curriculum_notice(spec: RunSpec, changes: dict) -> str | None:
     """What a resume should know of the stages to come: those it overrides or cuts off."""
     notes = []
-    for begins, values in spec.pending_stages:
+    for stage in spec.pending_stages:
+        begins, values = stage[:2]
         if begins >= spec.epochs:
-            notes.append(f"the stage after epoch {begins} is past --epochs {spec.epochs}")
+            notes.append(f"the stage {stage_when(stage)} is past --epochs {spec.epochs}")
         elif again := [option_flag(name) for name in values if name in changes]:
-            notes.append(f"the stage after epoch {begins} sets {', '.join(again)} again")
+            notes.append(f"the stage {stage_when(stage)} sets {', '.join(again)} again")
     return f"note (curriculum): {'; '.join(notes)}" if notes else None
+
+
+def test_success_at(run_dir: str | Path, epoch: int) -> float | None:
+    """Epoch ``epoch``'s test success in the run's metrics.csv (None: no such row)."""
+    for row in read_metrics_csv(Path(run_dir) / "metrics.csv"):
+        if row.get("epoch") == str(epoch) and row.get("test/is_success"):
+            return float(row["test/is_success"])
+    return None
 
 
 def _checkpointed_epoch(run_dir: Path, spec: RunSpec) -> int:
@@ -898,8 +913,8 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
     events.message(f"building the {spec.name} env{extra if penalty else ''} ...")
     if spec.pending_stages:
         stages = "; ".join(
-            f"after epoch {e}: " + ", ".join(f"{k} {v!r}" for k, v in values.items())
-            for e, values in spec.pending_stages
+            f"{stage_when(stage)}: " + ", ".join(f"{k} {v!r}" for k, v in stage[1].items())
+            for stage in spec.pending_stages
         )
         events.message(
             "curriculum (each stage's programs compile while the epochs before it train): " + stages
@@ -995,8 +1010,10 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
         stop = stack.enter_context(GracefulStop(saved_epoch=first_epoch))
         ahead = _StageAhead.start(spec, ts, mesh)
         stack.push(_finish_stage_compile(lambda: ahead, events))
+        # The last epoch's test success, which a gated stage waits for.
+        last_success = test_success_at(run_dir, first_epoch) if first_epoch else None
         for epoch in range(first_epoch + 1, spec.epochs + 1):
-            if spec.pending_stages and spec.pending_stages[0][0] < epoch:
+            if spec.pending_stages and stage_due(spec.pending_stages[0], epoch - 1, last_success):
                 # A stage begins: the same state, trained and evaluated on the new env,
                 # whose programs compiled while the epochs before it ran.
                 spec, changes, cfg = ahead.spec, ahead.changes, ahead.spec.ddpg
@@ -1055,6 +1072,9 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
             result.epoch = epoch
             events.epoch(record)
             compile_seconds = 0.0
+            last_success = record.get("test/is_success")
+            if epoch == spec.epochs and (waiting := _gated_not_begun(spec, epoch)):
+                events.message(waiting)
             if stop.requested:
                 result.stopped_by = stop.signum
                 break
@@ -1062,6 +1082,17 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
                 result.time_limit_reached = True
                 break
     return result
+
+
+def _gated_not_begun(spec: RunSpec, epoch: int) -> str | None:
+    """A note for a run that ends with a gated stage whose epoch it passed, its test
+    success never reaching the gate."""
+    passed = [s for s in spec.pending_stages if stage_gate(s) is not None and s[0] < epoch]
+    if not passed:
+        return None
+    return "note (curriculum): never began, the test success not reaching its gate: " + (
+        "; ".join(f"the stage {stage_when(s)}" for s in passed)
+    )
 
 
 def _finish_stage_compile(ahead, events: Events):

@@ -63,8 +63,11 @@ class RunSpec:
     save_buffer: bool  # checkpoints hold the replay buffer
     # The schedule given: ((epoch, {field: value}), ...), each a set of
     # RESUME_CHANGEABLE[env] values the run trains with after that epoch
-    # (ascending). env_config holds the values in force: the first
-    # stages_begun stages have moved into it, the rest are to come.
+    # (ascending). A stage (epoch, values, min_test_success) is gated: it
+    # begins after the first epoch >= epoch whose test success reaches
+    # min_test_success (:func:`stage_due`). env_config holds the values in
+    # force: the first stages_begun stages have moved into it, the rest are
+    # to come.
     curriculum: tuple = ()
     stages_begun: int = 0
     # The reward bounds (of BOUNDS) given as options, to the new run or a
@@ -117,7 +120,7 @@ class RunSpec:
             seed=int(values["seed"]),
             epochs=int(values["epochs"]),
             save_buffer=bool(values["save_buffer"]),
-            curriculum=tuple((int(e), dict(v)) for e, v in values.get("curriculum", ())),
+            curriculum=tuple(_stage(*stage) for stage in values.get("curriculum", ())),
             stages_begun=int(values.get("stages_begun", 0)),
             given_bounds=_read_given_bounds(values.get("given_bounds")),
         )
@@ -277,11 +280,40 @@ def build_spec(options: Mapping[str, Any], base: RunSpec | None = None) -> RunSp
     )
 
 
+def _stage(epoch, values, min_test_success=None) -> tuple:
+    """A curriculum stage as RunSpec keeps it: (epoch, values), or gated
+    (epoch, values, min_test_success)."""
+    gate = () if min_test_success is None else (float(min_test_success),)
+    return (int(epoch), dict(values), *gate)
+
+
+def stage_gate(stage: tuple) -> float | None:
+    """The test success a gated stage waits for (None: the stage is not gated)."""
+    return stage[2] if len(stage) > 2 else None
+
+
+def stage_when(stage: tuple) -> str:
+    """'after epoch 25', or 'after epoch 25 once test success >= 0.8' (gated)."""
+    gate = stage_gate(stage)
+    return f"after epoch {stage[0]}" + ("" if gate is None else f" once test success >= {gate:g}")
+
+
+def stage_due(stage: tuple, epoch: int, test_success: float | None, *, gated: bool = True) -> bool:
+    """Whether ``stage`` begins after ``epoch``, whose test success was ``test_success``
+    (None: not known): its epoch is reached and, for a gated stage (unless not
+    ``gated``: every stage by its epoch), that test success reaches its gate."""
+    gate = stage_gate(stage)
+    if stage[0] > epoch:
+        return False
+    return gate is None or not gated or (test_success is not None and test_success >= gate)
+
+
 def check_curriculum(stages, env_name: str, epochs: int) -> tuple:
-    """((epoch, {field: value}), ...) sorted, or a RunError naming what is wrong."""
+    """((epoch, {field: value}[, min_test_success]), ...) sorted, or a RunError naming
+    what is wrong."""
     out = []
     for stage in stages:
-        epoch, values = stage
+        epoch, values, *gate = stage
         if not isinstance(epoch, int) or isinstance(epoch, bool) or not 1 <= epoch < epochs:
             raise RunError(
                 f"--curriculum: a stage begins after an epoch in [1, {epochs}) (the run's "
@@ -295,9 +327,20 @@ def check_curriculum(stages, env_name: str, epochs: int) -> tuple:
                     f"--curriculum: a stage of --env {env_name} may set "
                     f"{_changeable_flags(env_name)}, got {option_flag(name)}"
                 )
-        out.append((epoch, dict(values)))
+        if len(gate) > 1:
+            raise RunError(
+                f"--curriculum: a stage is (epoch, values[, test success]), got {stage!r}"
+            )
+        if gate and not (
+            isinstance(gate[0], int | float) and not isinstance(gate[0], bool) and 0 < gate[0] <= 1
+        ):
+            raise RunError(
+                f"--curriculum: the stage after epoch {epoch} waits for a test success in "
+                f"(0, 1], got {gate[0]!r}"
+            )
+        out.append(_stage(epoch, values, *gate))
     out.sort(key=lambda stage: stage[0])
-    if len({e for e, _ in out}) < len(out):
+    if len({stage[0] for stage in out}) < len(out):
         raise RunError("--curriculum: two stages begin after the same epoch; merge them")
     return tuple(out)
 
@@ -391,15 +434,26 @@ def merge_changes(first: dict, then: dict) -> dict:
     return {name: (old, new) for name, (old, new) in merged.items() if old != new}
 
 
-def spec_after(spec: RunSpec, epoch: int, *, new_run: bool = False) -> tuple[RunSpec, dict]:
+def spec_after(
+    spec: RunSpec,
+    epoch: int,
+    *,
+    new_run: bool = False,
+    gated: bool = False,
+    test_success: float | None = None,
+) -> tuple[RunSpec, dict]:
     """(spec, changes): the spec with the curriculum stages that begin by ``epoch``
     moved into its env config (the reward bounds follow, as on a resume).
 
-    new_run: a stage must change something (on a resume one may not, once a
-    resume has set what it sets)."""
+    gated: a gated stage begins only if ``test_success``, epoch ``epoch``'s, reaches
+    its gate (without ``gated`` every stage by ``epoch`` begins: to check them, or
+    to build the next one ahead). new_run: a stage must change something (on a
+    resume one may not, once a resume has set what it sets)."""
     changes = {}
-    while spec.pending_stages and spec.pending_stages[0][0] <= epoch:
-        begins, values = spec.pending_stages[0]
+    while spec.pending_stages and stage_due(
+        spec.pending_stages[0], epoch, test_success, gated=gated
+    ):
+        begins, values = spec.pending_stages[0][:2]
         try:
             spec, step = resumed_spec(spec, values)
         except RunError as e:

@@ -110,3 +110,23 @@ def test_piece_resumes_with_the_jobs_keep_checkpoints_and_not_its_other_flags(tm
     assert "--scenario" not in resumed
     plain = _helper(f"piece {run} log 60 --scenario s1", out, fake).stdout.strip().splitlines()
     assert plain[-1].startswith(f"python3 train.py --resume {run} --time-limit 60"), plain
+
+
+@pytest.mark.parametrize(
+    "when, run",
+    [("", "runs/s2-curriculum-fresh-s1"), ("25@0.8", "runs/s2-curriculum-gated-s1")],
+)
+def test_curriculum_job_stages_after_its_epoch_or_once_the_test_success_reaches_it(
+    tmp_path, when, run
+):
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    (fake / "python3").write_text('#!/bin/bash\necho "python3 $*"\n')
+    (fake / "python3").chmod(0o755)
+    out = tmp_path / "out"
+    _helper(f"SEED=1 WHEN={when} bash benchmarks/jobs/curriculum.sh", out, fake)
+    (log,) = out.glob(f"{Path(run).name}.log")
+    stage = (when or "25") + ":collision-penalty=3,obstacle-clearance=0.03"
+    assert f"train.py --run-dir {run} --scenario s2 --seed 1 --epochs 40 --curriculum {stage} " in (
+        log.read_text()
+    )

@@ -220,8 +220,11 @@ def test_resume_of_a_finished_run_trains_nothing(runs, jax_cache):
         (["--buffer-size", "8"], "--buffer-size: buffer_size: 8 transitions hold 0 episodes"),
         (["--scenario", "s2"], "--scenario applies to --env fetch only"),
         (["--buffer-size", "1e13"], "with this buffer at most"),
-        (["--curriculum", "3"], "--curriculum: expected EPOCH:NAME=VALUE"),
-        (["--curriculum", "1:action-cost=x"], "--curriculum: expected EPOCH:NAME=VALUE"),
+        (["--curriculum", "3"], "--curriculum: expected EPOCH[@TEST_SUCCESS]:NAME=VALUE"),
+        (["--curriculum", "1:action-cost=x"], "--curriculum: expected EPOCH[@TEST_SUCCESS]:NAME"),
+        (["--curriculum", "1@x:action-cost=1"], "--curriculum: expected EPOCH[@TEST_SUCCESS]:NAME"),
+        (["--curriculum", "1@1.5:action-cost=1"], "waits for a test success in (0, 1], got 1.5"),
+        (["--curriculum", "1@nan:action-cost=1"], "waits for a test success in (0, 1], got nan"),
         (["--curriculum", "1:action_cost=1,action-cost=2"], "action-cost given twice in one"),
         (["--curriculum", "1:action-cost=0"], "after epoch 1 changes nothing: the run already"),
         (["--curriculum", "1:collision-penalty=3"], "of --env point may set --action-cost, got"),
@@ -932,6 +935,36 @@ def test_curriculum_stages_move_into_the_spec_with_the_reward_bounds(tmp_path):
     assert spec_lib.RunSpec.from_dict(stored).curriculum == ()
 
 
+def test_a_gated_stage_waits_for_its_epochs_test_success(tmp_path):
+    """'25@0.8:...' begins after the first epoch from 25 on whose test success
+    reaches 0.8; checking and building a stage ahead ignore the gate."""
+    (stage,) = spec_lib.check_curriculum(
+        [train_cli.parse_stage("5@0.8:collision-penalty=3")], "fetch", 20
+    )
+    assert stage == (5, {"collision_penalty": 3.0}, 0.8)
+    assert spec_lib.stage_when(stage) == "after epoch 5 once test success >= 0.8"
+    due = functools.partial(spec_lib.stage_due, stage)
+    assert not due(4, 0.99) and not due(5, 0.79) and not due(6, None)
+    assert due(5, 0.8) and due(9, 0.95) and due(4 + 1, 0.5, gated=False)
+    ungated = (5, {"collision_penalty": 3.0})
+    assert spec_lib.stage_due(ungated, 5, None) and not spec_lib.stage_due(ungated, 4, 1.0)
+
+    spec = spec_lib.build_spec({"scenario": "s2", "epochs": 20, "curriculum": [stage]})
+    assert spec_lib.RunSpec.from_dict(spec.to_dict()) == spec  # config.json round trip
+    assert spec.to_dict()["curriculum"] == [[5, {"collision_penalty": 3.0}, 0.8]]
+    assert spec_lib.spec_after(spec, 9, gated=True, test_success=0.5) == (spec, {})
+    began, changes = spec_lib.spec_after(spec, 9, gated=True, test_success=0.85)
+    assert began.env_config["collision_penalty"] == 3.0 and began.pending_stages == ()
+    assert spec_lib.spec_after(spec, 9)[0] == began  # ungated: by its epoch
+    assert changes["collision_penalty"] == (1.0, 3.0)
+
+    # A resume reads the checkpointed epoch's test success from metrics.csv.
+    (tmp_path / "metrics.csv").write_text("epoch,test/is_success\n1,0.25\n2,0.875\n")
+    assert run_lib.test_success_at(tmp_path, 2) == 0.875
+    assert run_lib.test_success_at(tmp_path, 3) is None
+    assert run_lib.test_success_at(tmp_path / "none", 1) is None
+
+
 def test_a_resume_keeps_the_schedule_and_says_what_it_overrides(tmp_path):
     run_dir = stored_s2_run(tmp_path, epochs=20, curriculum=[(5, {"collision_penalty": 3.0})])
 
@@ -1004,6 +1037,69 @@ def test_curriculum_stages_begin_in_the_run_and_on_resume_alike(tmp_path, jax_ca
     assert resumed["spec"] == config["spec"]
     assert [s["after_epoch"] for s in resumed["stages"]] == [1]  # recorded as a stage too
     assert without_timing(read_metrics_csv(split / "metrics.csv")) == without_timing(rows)
+
+
+def _scripted_test_success(monkeypatch, successes: dict[int, float]) -> None:
+    """Each epoch's evaluation reports successes[epoch] as its test success (the
+    epoch read back from the evaluation key), whatever the policy does."""
+    epoch_of = {bytes(jax.device_get(run_lib.eval_key(0, e))): e for e in successes}
+    original = run_lib.compile_functions
+
+    def compile_scripted(env, config, ts, mesh=None):
+        train_epoch, evaluate = original(env, config, ts, mesh)
+
+        def evaluate_scripted(params, normalizer, key):
+            test = dict(evaluate(params, normalizer, key))
+            test["is_success"] = successes[epoch_of[bytes(jax.device_get(key))]]
+            return test
+
+        return train_epoch, evaluate_scripted
+
+    monkeypatch.setattr(run_lib, "compile_functions", compile_scripted)
+
+
+def test_a_gated_stage_begins_once_the_test_success_reaches_it_in_the_run_and_on_resume(
+    tmp_path, jax_cache, monkeypatch
+):
+    """'1@0.5': epoch 1 tests at 0.25 and epoch 2 at 0.75, so the stage begins at
+    epoch 3, in the run and in a resume of a run stopped after epoch 2; one whose
+    test success never reaches its gate says so at the end."""
+    _scripted_test_success(monkeypatch, {1: 0.25, 2: 0.75, 3: 0.5})
+    stage = ["--curriculum", "1@0.5:action-cost=1"]
+    straight, split = tmp_path / "straight", tmp_path / "split"
+    code, out, err = cli(*POINT, "--epochs", 3, "--save-buffer", *stage, "--run-dir", straight,
+                         cache=jax_cache)  # fmt: skip
+    assert code == 0, err
+    assert "curriculum (each stage's programs compile while the epochs before it train): " \
+        "after epoch 1 once test success >= 0.5: action_cost 1.0" in out  # fmt: skip
+    assert "curriculum, from epoch 3: action_cost 0.0 -> 1.0" in out
+    assert "curriculum, from epoch 2" not in out
+    config = json.loads((straight / "config.json").read_text())
+    assert [s["after_epoch"] for s in config["stages"]] == [2]
+    assert config["spec"]["curriculum"] == [[1, {"action_cost": 1.0}, 0.5]]
+    rows = read_metrics_csv(straight / "metrics.csv")
+    assert [float(r["test/is_success"]) for r in rows] == [0.25, 0.75, 0.5]
+    returns = [float(r["rollout/return"]) for r in rows]
+    assert returns[2] < returns[1] - 1, returns  # epoch 3 pays the action cost
+
+    # Stopped after epoch 1, then after epoch 2 (the stage is due then), then resumed.
+    code, out, err = cli(*POINT, "--epochs", 3, "--save-buffer", *stage, "--run-dir", split,
+                         "--time-limit", 1e-3, cache=jax_cache)  # fmt: skip
+    assert code == 0 and "time limit reached after epoch 1 of 3" in out, err
+    code, out, err = cli("--resume", split, "--time-limit", 1e-3, cache=jax_cache)
+    assert code == 0 and "time limit reached after epoch 2 of 3" in out, err
+    assert "changed settings" not in out and "from epoch" not in out
+    code, out, err = cli("--resume", split, cache=jax_cache)
+    assert code == 0, err
+    assert "resuming with changed settings: action_cost 0.0 -> 1.0" in out
+    assert without_timing(read_metrics_csv(split / "metrics.csv")) == without_timing(rows)
+
+    code, out, err = cli(*POINT, "--epochs", 3, "--curriculum", "1@0.9:action-cost=1",
+                         "--run-dir", tmp_path / "never", cache=jax_cache)  # fmt: skip
+    assert code == 0, err
+    assert "note (curriculum): never began, the test success not reaching its gate: " \
+        "the stage after epoch 1 once test success >= 0.9" in out  # fmt: skip
+    assert "stages" not in json.loads((tmp_path / "never" / "config.json").read_text())
 
 
 def test_a_stage_compiles_in_the_background_and_a_stop_waits_for_it(
