@@ -321,6 +321,8 @@ def format_epoch(record: dict, total_epochs: int, has_obstacle: bool) -> str:
         f"train {record.get('rollout/is_success', float('nan')):.3f}",
         f"test {record.get('test/is_success', float('nan')):.3f}",
     ]
+    if "test/lift_success" in record:  # Fetch: the success over targets only a lift reaches
+        parts.append(f"lift {record['test/lift_success']:.3f}")
     if has_obstacle:
         parts.append(f"collide {record.get('test/collided', float('nan')):.3f}")
     parts += [

@@ -414,25 +414,36 @@ def make_evaluate(
     Runs ``num_episodes`` (default config.n_test_rollouts) episodes of the
     deterministic policy, ``num_envs`` (default all of them) at a time.
     Metrics: the mean of every env metric at the final step (is_success, ...),
-    the mean return, and ``episodes`` (float32).
+    the mean return, and ``episodes`` (float32). For an env with target bands
+    (Fetch: ``target_band``), also ``lift_success``: the success rate over the
+    targets that only a lifted block reaches (NaN when the episodes had none),
+    the per-epoch sign of the lift that the pick-and-place success mixes with
+    pushes.
     """
     num_episodes = config.n_test_rollouts if num_episodes is None else num_episodes
     num_envs = num_episodes if num_envs is None else num_envs
     if num_episodes % num_envs:
         raise ValueError(f"num_envs: {num_envs} does not divide num_episodes {num_episodes}")
     rollout = make_rollout(env, networks_for(env, config), explore=None)
+    band_of = getattr(env, "target_band", None)
 
     def evaluate(actor_params, normalizer, key):
         def chunk(_, chunk_key):
             result = rollout(actor_params, normalizer, chunk_key, num_envs)
-            return None, (result.final_metrics, result.episode_return)
+            goal = result.episodes.desired_goal[:, 0]
+            lift = band_of(goal) == env.LIFT_BAND if band_of else jnp.zeros(num_envs, bool)
+            return None, (result.final_metrics, result.episode_return, lift)
 
-        _, (final_metrics, returns) = jax.lax.scan(
+        _, (final_metrics, returns, lift) = jax.lax.scan(
             chunk, None, jax.random.split(key, num_episodes // num_envs)
         )
         metrics = {name: jnp.mean(value) for name, value in final_metrics.items()}
         metrics["return"] = jnp.mean(returns)
         metrics["episodes"] = jnp.float32(num_episodes)
+        if band_of:
+            lifted = jnp.sum(jnp.where(lift, final_metrics["is_success"], 0.0))
+            count = jnp.sum(lift)
+            metrics["lift_success"] = jnp.where(count > 0, lifted / jnp.maximum(count, 1), jnp.nan)
         return metrics
 
     return jax.jit(evaluate)

@@ -66,6 +66,7 @@ ACTION_SCALE = 0.05  # metres of mocap displacement per unit action
 # within the success radius of the table (pushing the block there can succeed), or
 # higher (only a lifted block succeeds). Index = band.
 TARGET_BANDS = ("on the table", "in the air, below the success radius", "in the air, above it")
+LIFT_BAND = 2  # the band whose targets only a lifted block reaches
 TABLE_TARGET_TOLERANCE = 1e-4  # m: a target this close to the table counts as on it
 GRIPPER_QUAT_DELTA = (1.0, 0.0, 1.0, 0.0)  # added to the body quat, then normalised
 SETTLE_STEPS = 10  # control steps of settling at construction, as the reference
@@ -125,6 +126,7 @@ class FetchPickAndPlace:
     """The pick-and-place task with scenario S1 (no obstacle) or S2 (moving obstacle)."""
 
     TARGET_BANDS = TARGET_BANDS  # the names of target_band's values
+    LIFT_BAND = LIFT_BAND
 
     def __init__(self, config: EnvConfig | None = None, xml_path: str | Path | None = None):
         self.config = config = config if config is not None else EnvConfig()
@@ -306,7 +308,7 @@ class FetchPickAndPlace:
         succeeds; above, the block must be lifted.
         """
         lift = goal[..., 2] - self.height_offset
-        band = jnp.where(lift < self.config.distance_threshold, 1, 2)
+        band = jnp.where(lift < self.config.distance_threshold, 1, LIFT_BAND)
         return jnp.where(lift < TABLE_TARGET_TOLERANCE, 0, band).astype(jnp.int32)
 
     def _obstacle_y_bounds(self):

@@ -14,12 +14,14 @@ import pytest
 from ddpg_jax import her
 from ddpg_jax.config import DDPGConfig
 from ddpg_jax.point_env import TOY_CONFIG, PointReach
+from ddpg_jax.rollout import make_rollout
 from ddpg_jax.training import (
     env_steps,
     init_train_state,
     make_evaluate,
     make_train_epoch,
     make_update,
+    networks_for,
 )
 
 pytestmark = pytest.mark.slow
@@ -147,6 +149,37 @@ SMALL = DDPGConfig(
     noise_type="ou",
     n_test_rollouts=16,
 )
+
+
+class BandedPointReach(PointReach):
+    """PointReach with Fetch's target-band hook: a goal with x > 0 is a lift target."""
+
+    LIFT_BAND = 2
+
+    def target_band(self, goal):
+        return jnp.where(goal[..., 0] > 0, self.LIFT_BAND, 0).astype(jnp.int32)
+
+
+def test_evaluate_reports_the_success_rate_over_the_lift_targets(her_run):
+    """lift_success is the success rate of the episodes whose target is in the
+    lift band, the same episodes the rollout gives for the same keys."""
+    # Episodes too short to reach every goal: some succeed, some fail.
+    env, config, state = BandedPointReach(episode_length=3), her_run["config"], her_run["state"]
+    key = jax.random.PRNGKey(5)
+    evaluate = make_evaluate(env, config, num_episodes=64, num_envs=32)
+    got = jax.device_get(evaluate(state.actor_params, state.normalizer, key))
+    rollout = make_rollout(env, networks_for(env, config), explore=None)
+    success, lift = [], []
+    for chunk_key in jax.random.split(key, 2):
+        result = rollout(state.actor_params, state.normalizer, chunk_key, 32)
+        success.append(np.asarray(result.final_metrics["is_success"]))
+        lift.append(np.asarray(result.episodes.desired_goal[:, 0, 0]) > 0)
+    success, lift = np.concatenate(success), np.concatenate(lift)
+    assert 0 < lift.sum() < lift.size
+    assert got["is_success"] == pytest.approx(success.mean())
+    assert got["lift_success"] == pytest.approx(success[lift].mean())
+    assert success[lift].mean() != pytest.approx(success.mean())  # the band is told apart
+    assert "lift_success" not in her_run["eval"]  # an env without bands has none
 
 
 @pytest.fixture(scope="module")

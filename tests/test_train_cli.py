@@ -774,6 +774,7 @@ def test_fetch_s2_dense_run_on_cpu_writes_logs_and_a_checkpoint(tmp_path, jax_ca
     assert int(row["env_steps"]) == 2 * 5 and "test/is_success" in row
     assert float(row["rollout/return"]) < 0 and float(row["rollout/obstacle_distance"]) < 10.0
     assert "test/collided" in row and math.isfinite(float(row["loss/critic"]))
+    assert "test/lift_success" in row and " | lift " in out  # Fetch's lift band, per epoch
     assert any(p.name.startswith("events.out.tfevents") for p in (run_dir / "tb").iterdir())
     assert checkpoint_epochs(run_dir) == [1]
 
