@@ -41,7 +41,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ddpg_jax import trained
-from ddpg_jax.spec import RESUME_CHANGEABLE, RunError, RunSpec
+from ddpg_jax.spec import RESUME_CHANGEABLE, RunError, RunSpec, spec_after
 from ddpg_jax.training import networks_for
 
 Z_95 = 1.959963984540054  # two-sided 95 % normal quantile
@@ -320,8 +320,12 @@ def paper_row(case: tuple[str, str] | None) -> dict | None:
 def config_digest(spec: RunSpec) -> str:
     """A short hash of a run's configuration, its seed (and epoch budget) left out.
 
-    Runs with the same digest differ only in their training seed.
+    Runs with the same digest differ only in their training seed. The seeds of
+    one curriculum share it whichever of its stages they have begun: a seed
+    that never reached a gated stage's test success is one of them too.
     """
+    if spec.pending_stages:
+        spec = spec_after(spec, spec.epochs)[0]
     values = spec.to_dict()
     # given_bounds says how the bounds were set, not what they are.
     for key in ("seed", "epochs", "save_buffer", "stages_begun", "given_bounds"):

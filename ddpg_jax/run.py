@@ -238,9 +238,9 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
         # A stage whose epoch the checkpoint has passed (the process stopped as it
         # began) begins now, before the options: what they change wins.
         epoch = _checkpointed_epoch(run_dir, stored)
-        stored, begun = spec_after(
-            stored, epoch, gated=True, test_success=test_success_at(run_dir, epoch)
-        )
+        success = test_success_at(run_dir, epoch)
+        unknown = _gate_unknown(stored, epoch, success)
+        stored, begun = spec_after(stored, epoch, gated=True, test_success=success)
         if "curriculum" in options:
             epochs = options.get("epochs", stored.epochs)
             given = check_curriculum(options["curriculum"], stored.env, epochs)
@@ -254,7 +254,7 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
         except ResumeMismatch as e:
             raise RunError(f"{run_dir} holds a run with another configuration: {e}") from None
         _check_divisible(requested, devices)
-        notices = [_curriculum_notice(requested, changes)]
+        notices = [unknown, _curriculum_notice(requested, changes)]
         if backend == "cpu":
             notices.insert(0, _cpu_resume_notice(requested, run_dir, allow_slow_cpu))
         return Setup(
@@ -351,6 +351,20 @@ def test_success_at(run_dir: str | Path, epoch: int) -> float | None:
         if row.get("epoch") == str(epoch) and row.get("test/is_success"):
             return float(row["test/is_success"])
     return None
+
+
+def _gate_unknown(spec: RunSpec, epoch: int, test_success: float | None) -> str | None:
+    """A note for a resume whose next stage is gated and due by its epoch, but whose
+    metrics.csv has no test success for the checkpointed epoch (an edited or lost file)."""
+    stage = spec.pending_stages[0] if spec.pending_stages else None
+    if not epoch or test_success is not None or stage is None or stage_gate(stage) is None:
+        return None
+    if stage[0] > epoch:
+        return None
+    return (
+        f"note (curriculum): metrics.csv has no test success for epoch {epoch}, so the "
+        f"stage {stage_when(stage)} waits for the next epoch's"
+    )
 
 
 def _checkpointed_epoch(run_dir: Path, spec: RunSpec) -> int:
@@ -1013,7 +1027,11 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
         # The last epoch's test success, which a gated stage waits for.
         last_success = test_success_at(run_dir, first_epoch) if first_epoch else None
         for epoch in range(first_epoch + 1, spec.epochs + 1):
-            if spec.pending_stages and stage_due(spec.pending_stages[0], epoch - 1, last_success):
+            # Every stage due begins (one waiting on its gate can hold a later one back,
+            # which then begins with it, as spec_after does on a resume).
+            while spec.pending_stages and stage_due(
+                spec.pending_stages[0], epoch - 1, last_success
+            ):
                 # A stage begins: the same state, trained and evaluated on the new env,
                 # whose programs compiled while the epochs before it ran.
                 spec, changes, cfg = ahead.spec, ahead.changes, ahead.spec.ddpg
@@ -1021,7 +1039,8 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
                 events.message(
                     f"curriculum, from epoch {epoch}: {describe_changes(changes)}{waiting}"
                 )
-                env, train_epoch, evaluate, compile_seconds = ahead.programs(ts, mesh, events)
+                env, train_epoch, evaluate, waited = ahead.programs(ts, mesh, events)
+                compile_seconds += waited
                 _record_stage(run_dir, spec, epoch - 1, changes)
                 ahead = _StageAhead.start(spec, ts, mesh)
             if setup.debug_nan_epoch == epoch:
@@ -1073,7 +1092,7 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
             events.epoch(record)
             compile_seconds = 0.0
             last_success = record.get("test/is_success")
-            if epoch == spec.epochs and (waiting := _gated_not_begun(spec, epoch)):
+            if epoch == spec.epochs and (waiting := _gated_not_begun(spec, epoch, last_success)):
                 events.message(waiting)
             if stop.requested:
                 result.stopped_by = stop.signum
@@ -1084,14 +1103,16 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
     return result
 
 
-def _gated_not_begun(spec: RunSpec, epoch: int) -> str | None:
-    """A note for a run that ends with a gated stage whose epoch it passed, its test
-    success never reaching the gate."""
-    passed = [s for s in spec.pending_stages if stage_gate(s) is not None and s[0] < epoch]
-    if not passed:
+def _gated_not_begun(spec: RunSpec, epoch: int, test_success: float | None) -> str | None:
+    """A note for a run that ends on ``epoch`` (test success ``test_success``) with a
+    gated stage that its test success never reached (and any stage behind it)."""
+    first = spec.pending_stages[0] if spec.pending_stages else None
+    if first is None or stage_gate(first) is None or first[0] >= epoch:
         return None
+    if stage_due(first, epoch, test_success):
+        return None  # due after this last epoch: it would begin with --epochs raised
     return "note (curriculum): never began, the test success not reaching its gate: " + (
-        "; ".join(f"the stage {stage_when(s)}" for s in passed)
+        "; ".join(f"the stage {stage_when(s)}" for s in spec.pending_stages)
     )
 
 

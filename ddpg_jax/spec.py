@@ -26,6 +26,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ddpg_jax.config import DDPGConfig, paper_epochs, preset
 from ddpg_jax.point_env import PointReach
 
@@ -305,7 +307,10 @@ def stage_due(stage: tuple, epoch: int, test_success: float | None, *, gated: bo
     gate = stage_gate(stage)
     if stage[0] > epoch:
         return False
-    return gate is None or not gated or (test_success is not None and test_success >= gate)
+    if gate is None or not gated:
+        return True
+    # In float32, as the evaluation's mean is: 9 of 10 episodes (0.89999998) meet 0.9.
+    return test_success is not None and np.float32(test_success) >= np.float32(gate)
 
 
 def check_curriculum(stages, env_name: str, epochs: int) -> tuple:

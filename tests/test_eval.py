@@ -525,6 +525,21 @@ def test_config_digest_of_runs_from_before_the_curriculum_is_unchanged():
         assert evaluation.config_digest(scheduled) != stored
 
 
+def test_seeds_of_one_gated_curriculum_share_a_digest_whichever_stages_they_began():
+    """A seed whose test success never reached the gate is one of the recipe's seeds,
+    not a configuration of its own; another schedule is another configuration."""
+    spec = spec_lib.build_spec(
+        {"scenario": "s2", "epochs": 20, "curriculum": [(5, {"collision_penalty": 3.0}, 0.8)]}
+    )
+    began = spec_lib.spec_after(spec, 9, gated=True, test_success=0.85)[0]
+    assert began.env_config["collision_penalty"] == 3.0 and spec.pending_stages  # the other not
+    reseeded = dataclasses.replace(spec, seed=1)
+    assert evaluation.config_digest(spec) == evaluation.config_digest(began)
+    assert evaluation.config_digest(reseeded) == evaluation.config_digest(began)
+    later = dataclasses.replace(spec, curriculum=((5, {"collision_penalty": 3.0}, 0.9),))
+    assert evaluation.config_digest(later) != evaluation.config_digest(spec)
+
+
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="reads /proc")
 def test_ctrl_c_ends_eval_at_once(run_dir):
     """eval.py leaves SIGINT to the OS: Python's KeyboardInterrupt would wait for

@@ -25,6 +25,7 @@ import time
 from pathlib import Path
 
 import jax
+import numpy as np
 import pytest
 
 from ddpg_jax import resources, trained
@@ -949,6 +950,9 @@ def test_a_gated_stage_waits_for_its_epochs_test_success(tmp_path):
     assert due(5, 0.8) and due(9, 0.95) and due(4 + 1, 0.5, gated=False)
     ungated = (5, {"collision_penalty": 3.0})
     assert spec_lib.stage_due(ungated, 5, None) and not spec_lib.stage_due(ungated, 4, 1.0)
+    # 9 of 10 test episodes, as the float32 mean and metrics.csv hold it, meet 0.9.
+    nine_of_ten = float(np.float32(9) / np.float32(10))
+    assert nine_of_ten < 0.9 and spec_lib.stage_due((5, {}, 0.9), 5, nine_of_ten)
 
     spec = spec_lib.build_spec({"scenario": "s2", "epochs": 20, "curriculum": [stage]})
     assert spec_lib.RunSpec.from_dict(spec.to_dict()) == spec  # config.json round trip
@@ -958,6 +962,13 @@ def test_a_gated_stage_waits_for_its_epochs_test_success(tmp_path):
     assert began.env_config["collision_penalty"] == 3.0 and began.pending_stages == ()
     assert spec_lib.spec_after(spec, 9)[0] == began  # ungated: by its epoch
     assert changes["collision_penalty"] == (1.0, 3.0)
+    # What a resume without the epoch's row, and a run ending short of the gate, say.
+    assert "metrics.csv has no test success for epoch 9" in run_lib._gate_unknown(spec, 9, None)
+    assert (
+        run_lib._gate_unknown(spec, 9, 0.5) is None and run_lib._gate_unknown(spec, 4, None) is None
+    )
+    assert "never began" in run_lib._gated_not_begun(spec, 20, 0.5)
+    assert run_lib._gated_not_begun(spec, 20, 0.85) is None  # due after the last epoch
 
     # A resume reads the checkpointed epoch's test success from metrics.csv.
     (tmp_path / "metrics.csv").write_text("epoch,test/is_success\n1,0.25\n2,0.875\n")
@@ -1101,6 +1112,35 @@ def test_a_gated_stage_begins_once_the_test_success_reaches_it_in_the_run_and_on
     assert "note (curriculum): never began, the test success not reaching its gate: " \
         "the stage after epoch 1 once test success >= 0.9" in out  # fmt: skip
     assert "stages" not in json.loads((tmp_path / "never" / "config.json").read_text())
+
+
+def test_a_stage_held_back_by_a_gated_one_begins_with_it_in_the_run_and_on_resume(
+    tmp_path, jax_cache, monkeypatch
+):
+    """'1@0.5' then '2': the gate is met after epoch 3, so both stages begin at epoch 4,
+    in one process and in a resume of a run stopped after epoch 3."""
+    _scripted_test_success(monkeypatch, {1: 0.25, 2: 0.25, 3: 0.75, 4: 0.5})
+    stages = ["--curriculum", "1@0.5:action-cost=1", "--curriculum", "2:action-cost=2"]
+    straight, split = tmp_path / "straight", tmp_path / "split"
+    code, out, err = cli(*POINT, "--epochs", 4, "--save-buffer", *stages, "--run-dir", straight,
+                         cache=jax_cache)  # fmt: skip
+    assert code == 0, err
+    assert "curriculum, from epoch 4: action_cost 0.0 -> 1.0" in out
+    assert "curriculum, from epoch 4: action_cost 1.0 -> 2.0" in out
+    config = json.loads((straight / "config.json").read_text())
+    assert [s["after_epoch"] for s in config["stages"]] == [3, 3]
+    assert config["spec"]["stages_begun"] == 2 and config["spec"]["env_config"]["action_cost"] == 2
+    rows = read_metrics_csv(straight / "metrics.csv")
+
+    code, out, err = cli(*POINT, "--epochs", 4, "--save-buffer", *stages, "--run-dir", split,
+                         "--time-limit", 1e-3, cache=jax_cache)  # fmt: skip
+    assert code == 0, err
+    for _ in range(2):
+        code, out, err = cli("--resume", split, "--time-limit", 1e-3, cache=jax_cache)
+        assert code == 0 and "changed settings" not in out, err
+    code, out, err = cli("--resume", split, cache=jax_cache)
+    assert code == 0 and "resuming with changed settings: action_cost 0.0 -> 2.0" in out, err
+    assert without_timing(read_metrics_csv(split / "metrics.csv")) == without_timing(rows)
 
 
 def test_a_stage_compiles_in_the_background_and_a_stop_waits_for_it(
