@@ -1011,14 +1011,19 @@ def test_spec_trained_at_undoes_the_changes_recorded_after_the_epoch():
     assert trained.spec_trained_at({}, spec, 1) is spec
 
 
+def staged_run(run_dir: Path, epochs: int, stages: list, cache: Path, *extra):
+    """train.py on PointReach with a curriculum, the buffer saved: (code, stdout, stderr)."""
+    return cli(*POINT, "--epochs", epochs, "--save-buffer", *stages, "--run-dir", run_dir, *extra,
+               cache=cache)  # fmt: skip
+
+
 def test_curriculum_stages_begin_in_the_run_and_on_resume_alike(tmp_path, jax_cache):
     """A stage begins after its epoch in the running process (new env, new compile,
     same state) or, when the run stopped there, as the resume starts: both
     give the same run (buffer saved), and config.json ends with the stage's values."""
     stage = ["--curriculum", "1:action-cost=1"]
     straight, split = tmp_path / "straight", tmp_path / "split"
-    code, out, err = cli(*POINT, "--epochs", 2, "--save-buffer", *stage, "--run-dir", straight,
-                         cache=jax_cache)  # fmt: skip
+    code, out, err = staged_run(straight, 2, stage, jax_cache)
     assert code == 0, err
     assert "curriculum, from epoch 2: action_cost 0.0 -> 1.0, reward_min -1.0 -> -3.0" in out
     assert "compiled in the background in" in out
@@ -1038,8 +1043,7 @@ def test_curriculum_stages_begin_in_the_run_and_on_resume_alike(tmp_path, jax_ca
     assert before.spec.env_config["action_cost"] == 0.0 and before.spec.ddpg.reward_min == -1.0
     assert after.epoch == 2 and after.spec.env_config["action_cost"] == 1.0
 
-    code, out, err = cli(*POINT, "--epochs", 2, "--save-buffer", *stage, "--run-dir", split,
-                         "--time-limit", 1e-3, cache=jax_cache)  # fmt: skip
+    code, out, err = staged_run(split, 2, stage, jax_cache, "--time-limit", 1e-3)
     assert code == 0 and "time limit reached after epoch 1 of 2" in out, err
     code, out, err = cli("--resume", split, cache=jax_cache)
     assert code == 0, err
@@ -1079,8 +1083,7 @@ def test_a_gated_stage_begins_once_the_test_success_reaches_it_in_the_run_and_on
     _scripted_test_success(monkeypatch, {1: 0.25, 2: 0.75, 3: 0.5})
     stage = ["--curriculum", "1@0.5:action-cost=1"]
     straight, split = tmp_path / "straight", tmp_path / "split"
-    code, out, err = cli(*POINT, "--epochs", 3, "--save-buffer", *stage, "--run-dir", straight,
-                         cache=jax_cache)  # fmt: skip
+    code, out, err = staged_run(straight, 3, stage, jax_cache)
     assert code == 0, err
     assert "curriculum (each stage's programs compile while the epochs before it train): " \
         "after epoch 1 once test success >= 0.5: action_cost 1.0" in out  # fmt: skip
@@ -1095,8 +1098,7 @@ def test_a_gated_stage_begins_once_the_test_success_reaches_it_in_the_run_and_on
     assert returns[2] < returns[1] - 1, returns  # epoch 3 pays the action cost
 
     # Stopped after epoch 1, then after epoch 2 (the stage is due then), then resumed.
-    code, out, err = cli(*POINT, "--epochs", 3, "--save-buffer", *stage, "--run-dir", split,
-                         "--time-limit", 1e-3, cache=jax_cache)  # fmt: skip
+    code, out, err = staged_run(split, 3, stage, jax_cache, "--time-limit", 1e-3)
     assert code == 0 and "time limit reached after epoch 1 of 3" in out, err
     code, out, err = cli("--resume", split, "--time-limit", 1e-3, cache=jax_cache)
     assert code == 0 and "time limit reached after epoch 2 of 3" in out, err
@@ -1122,8 +1124,7 @@ def test_a_stage_held_back_by_a_gated_one_begins_with_it_in_the_run_and_on_resum
     _scripted_test_success(monkeypatch, {1: 0.25, 2: 0.25, 3: 0.75, 4: 0.5})
     stages = ["--curriculum", "1@0.5:action-cost=1", "--curriculum", "2:action-cost=2"]
     straight, split = tmp_path / "straight", tmp_path / "split"
-    code, out, err = cli(*POINT, "--epochs", 4, "--save-buffer", *stages, "--run-dir", straight,
-                         cache=jax_cache)  # fmt: skip
+    code, out, err = staged_run(straight, 4, stages, jax_cache)
     assert code == 0, err
     assert "curriculum, from epoch 4: action_cost 0.0 -> 1.0" in out
     assert "curriculum, from epoch 4: action_cost 1.0 -> 2.0" in out
@@ -1132,8 +1133,7 @@ def test_a_stage_held_back_by_a_gated_one_begins_with_it_in_the_run_and_on_resum
     assert config["spec"]["stages_begun"] == 2 and config["spec"]["env_config"]["action_cost"] == 2
     rows = read_metrics_csv(straight / "metrics.csv")
 
-    code, out, err = cli(*POINT, "--epochs", 4, "--save-buffer", *stages, "--run-dir", split,
-                         "--time-limit", 1e-3, cache=jax_cache)  # fmt: skip
+    code, out, err = staged_run(split, 4, stages, jax_cache, "--time-limit", 1e-3)
     assert code == 0, err
     for _ in range(2):
         code, out, err = cli("--resume", split, "--time-limit", 1e-3, cache=jax_cache)
