@@ -238,7 +238,7 @@ def plan_run(options: Mapping[str, Any], *, backend: str | None = None) -> Setup
         # A stage whose epoch the checkpoint has passed (the process stopped as it
         # began) begins now, before the options: what they change wins.
         epoch = _checkpointed_epoch(run_dir, stored)
-        success = test_success_at(run_dir, epoch)
+        success = test_success_at(run_dir, epoch) if epoch else None  # 0: no stage pending
         unknown = _gate_unknown(stored, epoch, success)
         stored, begun = spec_after(stored, epoch, gated=True, test_success=success)
         if "curriculum" in options:
@@ -1025,7 +1025,8 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
         ahead = _StageAhead.start(spec, ts, mesh)
         stack.push(_finish_stage_compile(lambda: ahead, events))
         # The last epoch's test success, which a gated stage waits for.
-        last_success = test_success_at(run_dir, first_epoch) if first_epoch else None
+        read = first_epoch and spec.pending_stages  # metrics.csv only for a stage to come
+        last_success = test_success_at(run_dir, first_epoch) if read else None
         for epoch in range(first_epoch + 1, spec.epochs + 1):
             # Every stage due begins (one waiting on its gate can hold a later one back,
             # which then begins with it, as spec_after does on a resume).

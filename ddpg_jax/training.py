@@ -430,8 +430,8 @@ def make_evaluate(
     def evaluate(actor_params, normalizer, key):
         def chunk(_, chunk_key):
             result = rollout(actor_params, normalizer, chunk_key, num_envs)
-            goal = result.episodes.desired_goal[:, 0]
-            lift = band_of(goal) == env.LIFT_BAND if band_of else jnp.zeros(num_envs, bool)
+            # Which episodes' targets only a lift reaches (None, no output, without bands).
+            lift = band_of(result.episodes.desired_goal[:, 0]) == env.LIFT_BAND if band_of else None
             return None, (result.final_metrics, result.episode_return, lift)
 
         _, (final_metrics, returns, lift) = jax.lax.scan(
