@@ -1,10 +1,12 @@
 """Time to a test-success level, from a run's metrics.csv.
 
     python benchmarks/time_to_success.py runs/s1-sparse-... [--levels 0.5 0.9 0.95]
+    python benchmarks/time_to_success.py runs/s2-... --levels 0.9 --max-collided 0.03
 
-For each level: the first epoch whose deterministic test success reaches it,
-its env steps and the wall-clock seconds since the run started (compile
-included). Also the median training env-steps/s over the epochs after the
+For each level: the first epoch whose deterministic test success reaches it
+(and, with --max-collided, whose test collision rate is at most that: S2's
+target is both), its env steps and the wall-clock seconds since the run
+started (compile included). Also the median training env-steps/s over the epochs after the
 first (the first includes compile).
 """
 
@@ -19,13 +21,28 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from ddpg_jax.run_logging import read_metrics_csv  # noqa: E402
 
 
-def summarize(rows: list[dict[str, str]], levels: list[float]) -> dict:
+def summarize(
+    rows: list[dict[str, str]], levels: list[float], max_collided: float | None = None
+) -> dict:
     if not rows:
         raise ValueError("metrics.csv has no rows")
     success = [float(r["test/is_success"]) for r in rows]
+    if max_collided is None:
+        allowed = [True] * len(rows)
+    else:
+        if any(not r.get("test/collided") for r in rows):
+            raise ValueError("--max-collided needs test/collided in every metrics.csv row")
+        allowed = [float(r["test/collided"]) <= max_collided for r in rows]
     reached = {}
     for level in levels:
-        hit = next((i for i, s in enumerate(success) if s >= level), None)
+        hit = next(
+            (
+                i
+                for i, (s, ok) in enumerate(zip(success, allowed, strict=True))
+                if s >= level and ok
+            ),
+            None,
+        )
         reached[level] = (
             None
             if hit is None
@@ -49,17 +66,27 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("run_dir")
     p.add_argument("--levels", type=float, nargs="+", default=[0.5, 0.9, 0.95])
+    p.add_argument(
+        "--max-collided",
+        type=float,
+        default=None,
+        help="count an epoch only when its test collision rate is at most this (S2: 0.03)",
+    )
     args = p.parse_args(argv)
     path = os.path.join(args.run_dir, "metrics.csv")
     if not os.path.isfile(path):
         p.error(f"no metrics.csv in {args.run_dir}")
-    s = summarize(read_metrics_csv(path), args.levels)
+    try:
+        s = summarize(read_metrics_csv(path), args.levels, args.max_collided)
+    except ValueError as e:
+        p.error(str(e))
     print(
         f"{s['epochs']} epochs, final test success {100 * s['final_test_success']:.1f}%, "
         f"best {100 * s['best_test_success']:.1f}%, "
         f"training {s['train_env_steps_per_s']:,.0f} env-steps/s"
     )
-    print("| test success | epoch | env steps | wall-clock s (incl. compile) |")
+    cap = "" if args.max_collided is None else f", collisions <= {100 * args.max_collided:g}%"
+    print(f"| test success{cap} | epoch | env steps | wall-clock s (incl. compile) |")
     print("|---|---|---|---|")
     for level, hit in s["reached"].items():
         if hit is None:

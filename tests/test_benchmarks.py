@@ -40,6 +40,18 @@ def test_time_to_success_picks_the_first_epoch_at_each_level():
     assert s["best_test_success"] == 0.97 and s["final_test_success"] == 0.97
 
 
+def test_time_to_success_with_a_collision_cap_skips_epochs_that_collide_too_often():
+    rows = [_row(1, 0.5, 50.0, 10.0), _row(2, 0.92, 60.0, 100.0), _row(3, 0.91, 70.0, 100.0)]
+    for r, c in zip(rows, ["0.01", "0.05", "0.02"], strict=True):
+        r["test/collided"] = c
+    assert summarize(rows, [0.9])["reached"][0.9]["epoch"] == 2
+    assert summarize(rows, [0.9], max_collided=0.03)["reached"][0.9]["epoch"] == 3
+    assert summarize(rows, [0.9], max_collided=0.01)["reached"][0.9] is None
+    del rows[1]["test/collided"]
+    with pytest.raises(ValueError, match="test/collided"):
+        summarize(rows, [0.9], max_collided=0.03)
+
+
 def test_time_to_success_rejects_an_empty_log():
     with pytest.raises(ValueError):
         summarize([], [0.9])
