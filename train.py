@@ -97,6 +97,12 @@ ENV_HELP = {
         "S2, not in the paper: reward -C for each step the obstacle touches the robot (0: off) "
         "[default preset: 1, paper: 0]",
     ),
+    "obstacle_ghost": (
+        bool,
+        "S2, not in the paper: the obstacle moves and is observed but touches nothing and "
+        "costs nothing (S1's task on S2's observation; a --curriculum stage "
+        "obstacle-ghost=false makes it solid)",
+    ),
     "distance_threshold": (float, "success radius around the target (m)"),
     "action_cost": (float, "--env point only: reward -action_cost * |a|^2 per step [0]"),
     "obstacle_threshold": (float, "sparse S2 penalty when the obstacle is nearer than this (m)"),
@@ -128,7 +134,8 @@ SCALARS = {int: parse_int, float: float, str: str}
 def parse_stage(text: str) -> tuple:
     """'25:collision-penalty=3,obstacle-clearance=0.03' -> (25, {field: value});
     '25@0.8:collision-penalty=3' -> (25, {field: value}, 0.8), a stage that waits
-    for a test success of 0.8 (spec.stage_due)."""
+    for a test success of 0.8 (spec.stage_due). A value is a number, or true/false
+    for a switch (obstacle-ghost=false)."""
     usage = argparse.ArgumentTypeError(
         "expected EPOCH[@TEST_SUCCESS]:NAME=VALUE[,NAME=VALUE], e.g. 25:collision-penalty=3 "
         f"or 25@0.8:collision-penalty=3, got {text!r}"
@@ -145,6 +152,9 @@ def parse_stage(text: str) -> tuple:
         field = name.replace("-", "_")
         if field in values:
             raise argparse.ArgumentTypeError(f"{name} given twice in one stage: {text!r}")
+        if value.lower() in ("true", "false"):  # a switch: obstacle-ghost=false
+            values[field] = value.lower() == "true"
+            continue
         try:
             values[field] = float(value)
         except ValueError:
@@ -227,8 +237,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="continue the run in RUN_DIR (or --run-dir) from its last checkpoint; "
         "--epochs sets the new total; besides housekeeping (--time-limit, --save-buffer, "
         "--save-buffer-at-stop, --keep-checkpoints, --jax-cache-dir, --devices), only "
-        "--collision-penalty, --obstacle-clearance and --obstacle-block-clearance may change "
-        "(a curriculum; --env point: --action-cost)",
+        "--collision-penalty, --obstacle-clearance, --obstacle-block-clearance and "
+        "--obstacle-ghost may change (a curriculum; --env point: --action-cost)",
     )
     run.add_argument(
         "--curriculum",
@@ -236,8 +246,8 @@ def build_parser() -> argparse.ArgumentParser:
         type=parse_stage,
         metavar="EPOCH[@TEST_SUCCESS]:NAME=VALUE[,NAME=VALUE]",
         help="after epoch EPOCH, train on with these --collision-penalty / "
-        "--obstacle-clearance / --obstacle-block-clearance values (--env point: "
-        "--action-cost), e.g. "
+        "--obstacle-clearance / --obstacle-block-clearance / --obstacle-ghost values "
+        "(true/false for the switch; --env point: --action-cost), e.g. "
         "25:collision-penalty=3,obstacle-clearance=0.03 (repeatable; the state and the "
         "buffer carry on, the epoch compiles again); with @TEST_SUCCESS, e.g. 25@0.8:..., "
         "after the first epoch from EPOCH on whose test success reaches it [none]",

@@ -334,6 +334,8 @@ def config_digest(spec: RunSpec) -> str:
         del values["curriculum"]  # as before the field: earlier runs keep their digest
     if values["env_config"].get("obstacle_block_clearance") == 0.0:
         del values["env_config"]["obstacle_block_clearance"]  # the same: 0, as before it
+    if values["env_config"].get("obstacle_ghost") is False:
+        del values["env_config"]["obstacle_ghost"]  # a solid obstacle, as before the field
     return hashlib.sha256(json.dumps(values, sort_keys=True).encode()).hexdigest()[:12]
 
 
@@ -557,7 +559,8 @@ def seed_summaries(records: Sequence[dict]) -> list[dict]:
 
 def _case_text(record: dict) -> str:
     """The case, with the S2 shaping the record holds: "s2 sparse, C=3, clearance 0.03 m"
-    (and ", block clearance 0.03 m" where the record has one)."""
+    (and ", block clearance 0.03 m" or ", ghost obstacle (not S2)" where the record
+    has one)."""
     if not record["scenario"]:
         return record["env"]
     parts = [f"{record['scenario']} {record['reward']}"]
@@ -567,6 +570,8 @@ def _case_text(record: dict) -> str:
         parts.append(f"clearance {record['obstacle_clearance']:g} m")
     if record.get("obstacle_block_clearance"):
         parts.append(f"block clearance {record['obstacle_block_clearance']:g} m")
+    if record.get("obstacle_ghost"):
+        parts.append("ghost obstacle (not S2)")
     return ", ".join(parts)
 
 

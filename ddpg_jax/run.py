@@ -922,9 +922,17 @@ def train(setup: Setup, events: Events | None = None) -> RunResult:
     spec, cfg, run_dir = setup.spec, setup.spec.ddpg, setup.run_dir
     if setup.notice:
         events.message(setup.notice)
-    penalty = spec.env_config.get("collision_penalty", 0.0) if spec.env == "fetch" else 0.0
-    extra = f" (reward: collision penalty {penalty:g} per contact step, not in the paper)"
-    events.message(f"building the {spec.name} env{extra if penalty else ''} ...")
+    fetch = spec.env_config if spec.env == "fetch" else {}
+    penalty = fetch.get("collision_penalty", 0.0)
+    if fetch.get("obstacle_ghost"):
+        extra = (
+            " (the obstacle a ghost, not in the paper: it collides with nothing and costs nothing)"
+        )
+    elif penalty:
+        extra = f" (reward: collision penalty {penalty:g} per contact step, not in the paper)"
+    else:
+        extra = ""
+    events.message(f"building the {spec.name} env{extra} ...")
     if spec.pending_stages:
         stages = "; ".join(
             f"{stage_when(stage)}: " + ", ".join(f"{k} {v!r}" for k, v in stage[1].items())

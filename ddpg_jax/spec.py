@@ -371,12 +371,20 @@ def spec_differences(
 
 # Env fields a resumed run (or a --curriculum stage) may change, per env: e.g.
 # the collision penalty raised once the policy lifts the block. They shape the
-# reward or the spawn, not the observation, the action or what the buffer
-# stores: HER recomputes every sampled reward from the transition's
-# reward_info, so the checkpoint and the buffer stay valid. (PointReach's
-# action cost is the same kind of term: tests drive a curriculum with it.)
+# reward, the spawn or (obstacle_ghost) whether the obstacle collides, not the
+# observation, the action or what the buffer stores: HER recomputes every
+# sampled reward from the transition's reward_info, so the checkpoint and the
+# buffer stay valid. (A ghost's transitions, where the obstacle may pass
+# through the arm, stay in the buffer after it turns solid until newer
+# episodes overwrite them.) PointReach's action cost is the same kind of
+# term: tests drive a curriculum with it.
 RESUME_CHANGEABLE = {
-    "fetch": ("collision_penalty", "obstacle_clearance", "obstacle_block_clearance"),
+    "fetch": (
+        "collision_penalty",
+        "obstacle_clearance",
+        "obstacle_block_clearance",
+        "obstacle_ghost",
+    ),
     "point": ("action_cost",),
 }
 

@@ -23,6 +23,7 @@ OBSTACLE_ONLY_FIELDS = (
     "obstacle_clearance",
     "obstacle_block_clearance",
     "obstacle_radius",
+    "obstacle_ghost",
 )
 DENSE_ONLY_FIELDS = ("c1", "c2", "dense_obstacle_term")
 # The scene file's sizes that the spawn check needs before a model is built
@@ -92,6 +93,13 @@ class EnvConfig:
     # 36.9% to 35.1% (0.03 m: 33.6%; expert_rates.py, 1024 episodes).
     obstacle_block_clearance: float = 0.015
     obstacle_radius: float | None = None  # sphere radius; None keeps the XML's (0.03)
+    # Not in the paper: True makes S2's obstacle a ghost. It moves and is
+    # observed as in S2 (the same 34-D observation), but it touches nothing
+    # (no contacts, so no collisions) and costs nothing (no eq. 1/2 obstacle
+    # term, no collision penalty): S1's task on S2's observation, for a
+    # curriculum whose stage then makes it solid (--curriculum
+    # N@0.9:obstacle-ghost=false,...), as S1 learns the lift far sooner.
+    obstacle_ghost: bool = False
 
     # Physics. control_dt / timestep substeps per action. The defaults are the
     # "dt0.008x5,contacts12" variant below: 5 substeps of 0.008 s and at most
@@ -156,6 +164,8 @@ class EnvConfig:
                 )
         if self.obstacle_radius is not None:
             _positive("obstacle_radius", self.obstacle_radius)
+        if not isinstance(self.obstacle_ghost, bool):
+            raise ValueError(f"obstacle_ghost must be a bool, got {self.obstacle_ghost!r}")
         if self.has_obstacle:
             self._check_spawn_bands()
         for name in ("solver_iterations", "solver_ls_iterations", "max_contact_points"):
@@ -198,7 +208,13 @@ class EnvConfig:
 
     @property
     def has_obstacle(self) -> bool:
+        """S2: the obstacle moves through the workspace and is observed."""
         return self.scenario == "s2"
+
+    @property
+    def obstacle_is_solid(self) -> bool:
+        """S2 and not a ghost: the obstacle collides and the reward's obstacle terms apply."""
+        return self.has_obstacle and not self.obstacle_ghost
 
     def unused_fields(self, names) -> dict[str, str]:
         """Of ``names``, those this task never reads and that are set off their
@@ -262,6 +278,7 @@ FIELDS_ADDED_LATER = {
     "collision_penalty": 0.0,
     "obstacle_clearance": 0.0,
     "obstacle_block_clearance": 0.0,
+    "obstacle_ghost": False,
 }
 
 # Named physics settings (EnvConfig overrides, each relative to the XML's)

@@ -393,7 +393,7 @@ class FetchPickAndPlace:
 
     def _obstacle_contact(self, data):
         """1.0 if the obstacle touches any robot geom in this physics step."""
-        if not self.config.has_obstacle:
+        if not self.config.obstacle_is_solid:
             return jnp.zeros((), jnp.float32)
         return jnp.any(self.obstacle_touches(data) & self._robot_geoms).astype(jnp.float32)
 
@@ -471,8 +471,8 @@ def _load_model(config: EnvConfig, xml_path: Path) -> mujoco.MjModel:
     if not xml_path.is_file():
         raise FileNotFoundError(f"scene XML not found: {xml_path}")
     root = ET.parse(xml_path).getroot()
-    if not config.has_obstacle:
-        # S1: the obstacle collides with nothing, so MJX does not test it.
+    if not config.obstacle_is_solid:
+        # S1 (and S2's ghost): the obstacle collides with nothing, so MJX does not test it.
         for geom in root.iter("geom"):
             if geom.get("name") == "obstacle":
                 geom.set("contype", "0")

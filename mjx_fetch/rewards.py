@@ -42,17 +42,17 @@ def compute_reward(
     r_o = jnp.asarray(reward_info["obstacle_distance"])
     if config.reward == "sparse":
         reward = -(r_d > config.distance_threshold).astype(jnp.float32)
-        if config.has_obstacle:
+        if config.obstacle_is_solid:
             reward = reward - (r_o < config.obstacle_threshold).astype(jnp.float32)
     else:
         reward = -config.c1 * r_d
-        if config.has_obstacle:
+        if config.obstacle_is_solid:
             if config.dense_obstacle_term == "literal":
                 obstacle_term = r_o
             else:
                 obstacle_term = jnp.maximum(config.obstacle_threshold - r_o, 0.0)
             reward = reward - config.c2 * obstacle_term
-    if config.has_obstacle and config.collision_penalty > 0:
+    if config.obstacle_is_solid and config.collision_penalty > 0:
         contact = jnp.asarray(reward_info["obstacle_contact"])
         reward = reward - config.collision_penalty * contact
     if config.c3 > 0:
@@ -66,10 +66,14 @@ def reward_range(config: EnvConfig) -> tuple[float, float]:
     The trainer clips critic targets to [low, high] / (1 - gamma) (ddpg_jax.spec.reward_bounds).
     """
     if config.reward == "sparse" and config.c3 == 0:
-        if config.has_obstacle:
+        if config.obstacle_is_solid:
             return -2.0 - config.collision_penalty, 0.0
         return -1.0, 0.0
-    if config.reward == "dense" and config.has_obstacle and config.dense_obstacle_term == "literal":
+    if (
+        config.reward == "dense"
+        and config.obstacle_is_solid
+        and config.dense_obstacle_term == "literal"
+    ):
         return -float("inf"), float("inf")
     return -float("inf"), 0.0
 

@@ -12,7 +12,7 @@ from conftest import BATCH
 
 from mjx_fetch import EnvConfig, FetchPickAndPlace, compute_reward, expert_action
 from mjx_fetch.env import TABLE_TARGET_TOLERANCE
-from mjx_fetch.rewards import NO_OBSTACLE_DISTANCE
+from mjx_fetch.rewards import NO_OBSTACLE_DISTANCE, reward_range
 
 T = 100
 
@@ -214,6 +214,14 @@ def test_reward_function_against_hand_computed_values():
     )
     s1_c = EnvConfig(scenario="s1", collision_penalty=3.0)  # no obstacle, no charge
     assert float(compute_reward(s1_c, dg, dg, touching)) == 0.0
+    # A ghost obstacle costs nothing: no eq. 1/2 term, no collision penalty.
+    ghost = sparse_c.replace(obstacle_ghost=True)
+    assert float(compute_reward(ghost, ag, dg, {**info, "obstacle_contact": 1.0})) == -1.0
+    assert float(compute_reward(ghost, dg, dg, {**info, "obstacle_contact": 1.0})) == 0.0
+    ghost_dense = cfg.replace(obstacle_ghost=True, collision_penalty=3.0)
+    assert float(compute_reward(ghost_dense, ag, dg, touching)) == pytest.approx(-0.5)
+    assert float(compute_reward(ghost_dense, ag, dg, info)) == pytest.approx(-0.5)
+    assert reward_range(ghost) == (-1.0, 0.0) and reward_range(sparse_c) == (-5.0, 0.0)
     # Broadcasts over leading dims (HER relabels whole batches).
     big_ag = jnp.zeros((5, 4, 3))
     big_info = {k: jnp.broadcast_to(v, (5, 4)) for k, v in info.items()}
@@ -357,8 +365,9 @@ def test_only_the_contacts_that_matter_are_computed():
     import mujoco
     from mujoco.mjx._src.collision_driver import geom_pairs  # MJX's own candidate list
 
-    def pairs(scenario):
-        m = FetchPickAndPlace(EnvConfig(scenario=scenario)).mj_model
+    def pairs(scenario, **config):
+        env = FetchPickAndPlace(EnvConfig(scenario=scenario, **config))
+        m = env.mj_model
         name = lambda g: mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, int(g))
         return {frozenset((name(g1), name(g2))) for g1, g2, *_ in geom_pairs(m)}
 
@@ -371,6 +380,10 @@ def test_only_the_contacts_that_matter_are_computed():
     obstacle_pairs = {frozenset(("obstacle", g)) for g in (*arm, *gripper, "object0")}
     assert pairs("s1") == s1_pairs
     assert pairs("s2") == s1_pairs | obstacle_pairs
+    # S2's ghost obstacle touches nothing, yet S2's observation keeps its features.
+    assert pairs("s2", obstacle_ghost=True) == s1_pairs
+    ghost = FetchPickAndPlace(EnvConfig(scenario="s2", obstacle_ghost=True))
+    assert ghost.observation_size == 34
 
 
 def test_max_contact_points_caps_every_condim_group():

@@ -147,6 +147,7 @@ def test_the_case_column_names_the_s2_shaping_a_run_adds_to_the_paper():
         "collision_penalty": 3.0,
         "obstacle_clearance": 0.03,
         "obstacle_block_clearance": 0.015,
+        "obstacle_ghost": False,
     }
     assert evaluation.shaping_of(spec_lib.build_spec({"scenario": "s1"})) == {}
     record = _record("c3", 0, 90, collision=2) | evaluation.shaping_of(s2)
@@ -154,6 +155,10 @@ def test_the_case_column_names_the_s2_shaping_a_run_adds_to_the_paper():
     assert f"| c3 | {case} | 5 |" in evaluation.markdown_table([record])
     record |= {"collision_penalty": 0.0, "obstacle_clearance": 0.0, "obstacle_block_clearance": 0}
     assert "| c3 | s2 sparse, clearance 0 m | 5 |" in evaluation.markdown_table([record])
+    ghost = record | {"obstacle_ghost": True}  # a run still in its ghost phase
+    assert "| c3 | s2 sparse, clearance 0 m, ghost obstacle (not S2) | 5 |" in (
+        evaluation.markdown_table([ghost])
+    )
     older = _record("old", 0, 90, collision=2)  # an eval.json from before the fields
     assert "| old | s2 sparse | 5 |" in evaluation.markdown_table([older])
 
@@ -523,6 +528,8 @@ def test_config_digest_of_runs_from_before_the_curriculum_is_unchanged():
         assert evaluation.config_digest(spec) == stored
         scheduled = dataclasses.replace(spec, curriculum=((5, {"collision_penalty": 3.0}),))
         assert evaluation.config_digest(scheduled) != stored
+        ghost = dataclasses.replace(spec, env_config={**spec.env_config, "obstacle_ghost": True})
+        assert evaluation.config_digest(ghost) != stored
 
 
 def test_seeds_of_one_gated_curriculum_share_a_digest_whichever_stages_they_began():

@@ -130,3 +130,17 @@ def test_curriculum_job_stages_after_its_epoch_or_once_the_test_success_reaches_
     assert f"train.py --run-dir {run} --scenario s2 --seed 1 --epochs 40 --curriculum {stage} " in (
         log.read_text()
     )
+
+
+def test_ghost_job_trains_the_ghost_until_its_gate_then_the_solid_obstacle(tmp_path):
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    (fake / "python3").write_text('#!/bin/bash\necho "python3 $*"\n')
+    (fake / "python3").chmod(0o755)
+    out = tmp_path / "out"
+    _helper("SEED=2 bash benchmarks/jobs/ghost.sh", out, fake)
+    log = (out / "s2-ghost-s2.log").read_text()
+    assert (
+        "train.py --run-dir runs/s2-ghost-s2 --scenario s2 --seed 2 --epochs 25 --obstacle-ghost "
+        "--curriculum 3@0.9:obstacle-ghost=false,collision-penalty=3 --keep-checkpoints 1 "
+    ) in log

@@ -977,6 +977,38 @@ def test_a_gated_stage_waits_for_its_epochs_test_success(tmp_path):
     assert run_lib.test_success_at(tmp_path / "none", 1) is None
 
 
+def test_a_ghost_obstacle_stage_makes_it_solid_with_s2s_reward_bounds(tmp_path):
+    """'5@0.9:obstacle-ghost=false,collision-penalty=3': S1's task on S2's
+    observation until the policy tests at 90%, then the solid obstacle."""
+    stage = train_cli.parse_stage("5@0.9:obstacle-ghost=false,collision-penalty=3")
+    assert stage == (5, {"obstacle_ghost": False, "collision_penalty": 3.0}, 0.9)
+    assert train_cli.parse_stage("3:obstacle-ghost=TRUE")[1] == {"obstacle_ghost": True}
+    options = {"scenario": "s2", "epochs": 20, "obstacle_ghost": True, "curriculum": [stage]}
+    spec = spec_lib.build_spec(options)
+    assert spec.ddpg.reward_min == -1.0  # a ghost costs nothing: S1's range
+    assert spec_lib.RunSpec.from_dict(spec.to_dict()) == spec  # config.json round trip
+    solid, changes = spec_lib.spec_after(spec, 6, gated=True, test_success=0.95)
+    assert solid.env_config["obstacle_ghost"] is False and solid.ddpg.reward_min == -5.0
+    assert changes == {
+        "obstacle_ghost": (True, False), "collision_penalty": (1.0, 3.0), "reward_min": (-1.0, -5.0)
+    }  # fmt: skip
+    assert spec_lib.spec_after(spec, 6, gated=True, test_success=0.85) == (spec, {})
+
+    def plan(**extra):
+        new = {**options, "run_dir": str(tmp_path / "new"), **extra}
+        return run_lib.plan_run(new, backend="gpu")
+
+    assert plan().spec == spec
+    with pytest.raises(run_lib.RunError, match="obstacle-ghost"):
+        plan(curriculum=[(5, {"obstacle_ghost": 1.0})])  # a number, not a switch
+    with pytest.raises(run_lib.RunError, match="obstacle-ghost"):
+        plan(scenario="s1", curriculum=[])  # S1 has no obstacle to make a ghost
+    # A resume may turn it solid too (the buffer's layout is S2's either way).
+    run_dir = stored_s2_run(tmp_path, obstacle_ghost=True)
+    resumed = plan_resume(run_dir, obstacle_ghost=False)
+    assert resumed.changes["obstacle_ghost"] == (True, False)
+
+
 def test_a_resume_keeps_the_schedule_and_says_what_it_overrides(tmp_path):
     run_dir = stored_s2_run(tmp_path, epochs=20, curriculum=[(5, {"collision_penalty": 3.0})])
 
