@@ -6,7 +6,9 @@
 For each level: the first epoch whose deterministic test success reaches it
 (and, with --max-collided, whose test collision rate is at most that: S2's
 target is both), its env steps and the wall-clock seconds since the run
-started (compile included). Also the median training env-steps/s over the epochs after the
+started (compile included). Epochs trained with the obstacle a ghost
+(--obstacle-ghost, before a curriculum stage made it solid) do not count:
+their test is not S2's. Also the median training env-steps/s over the epochs after the
 first (the first includes compile).
 """
 
@@ -16,23 +18,30 @@ import argparse
 import os
 import statistics
 import sys
+from pathlib import Path
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from ddpg_jax.run_logging import read_metrics_csv  # noqa: E402
 
 
 def summarize(
-    rows: list[dict[str, str]], levels: list[float], max_collided: float | None = None
+    rows: list[dict[str, str]],
+    levels: list[float],
+    max_collided: float | None = None,
+    not_counted: frozenset[int] = frozenset(),
 ) -> dict:
+    """``not_counted``: epochs that never count as reaching a level (a ghost phase)."""
     if not rows:
         raise ValueError("metrics.csv has no rows")
     success = [float(r["test/is_success"]) for r in rows]
-    if max_collided is None:
-        allowed = [True] * len(rows)
-    else:
+    allowed = [int(r["epoch"]) not in not_counted for r in rows]
+    if max_collided is not None:
         if any(not r.get("test/collided") for r in rows):
             raise ValueError("--max-collided needs test/collided in every metrics.csv row")
-        allowed = [float(r["test/collided"]) <= max_collided for r in rows]
+        allowed = [
+            ok and float(r["test/collided"]) <= max_collided
+            for ok, r in zip(allowed, rows, strict=True)
+        ]
     reached = {}
     for level in levels:
         hit = next(
@@ -62,6 +71,18 @@ def summarize(
     }
 
 
+def ghost_epochs(run_dir: str, epochs: list[int]) -> frozenset[int]:
+    """Of ``epochs``, those the run trained (and tested) with --obstacle-ghost on,
+    from its config.json's spec and recorded changes (none without a config.json)."""
+    if not os.path.isfile(os.path.join(run_dir, "config.json")):
+        return frozenset()
+    from ddpg_jax import trained
+
+    stored, spec = trained.read_run_spec(Path(run_dir))
+    at = lambda epoch: trained.spec_trained_at(stored, spec, epoch).env_config
+    return frozenset(e for e in epochs if at(e).get("obstacle_ghost"))
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("run_dir")
@@ -76,8 +97,15 @@ def main(argv=None):
     path = os.path.join(args.run_dir, "metrics.csv")
     if not os.path.isfile(path):
         p.error(f"no metrics.csv in {args.run_dir}")
+    rows = read_metrics_csv(path)
+    ghost = ghost_epochs(args.run_dir, [int(r["epoch"]) for r in rows])
+    if ghost:
+        print(
+            f"epochs {min(ghost)}-{max(ghost)} (of {len(rows)}) trained and tested with the "
+            "obstacle a ghost (not S2): not counted"
+        )
     try:
-        s = summarize(read_metrics_csv(path), args.levels, args.max_collided)
+        s = summarize(rows, args.levels, args.max_collided, not_counted=ghost)
     except ValueError as e:
         p.error(str(e))
     print(

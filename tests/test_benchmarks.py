@@ -52,6 +52,27 @@ def test_time_to_success_with_a_collision_cap_skips_epochs_that_collide_too_ofte
         summarize(rows, [0.9], max_collided=0.03)
 
 
+def test_time_to_success_does_not_count_the_ghost_phase(tmp_path):
+    """A ghost phase tests S1's task: its epochs are not S2's time to target."""
+    from benchmarks.time_to_success import ghost_epochs
+    from ddpg_jax import spec as spec_lib
+
+    stage = (2, {"obstacle_ghost": False, "collision_penalty": 3.0}, 0.9)
+    spec = spec_lib.build_spec(
+        {"scenario": "s2", "epochs": 4, "obstacle_ghost": True, "curriculum": [stage]}
+    )
+    solid, changes = spec_lib.spec_after(spec, 2, gated=True, test_success=0.95)
+    changed = {k: list(v) for k, v in changes.items()}
+    config = {"spec": solid.to_dict(), "stages": [{"after_epoch": 2, "changed": changed}]}
+    (tmp_path / "config.json").write_text(json.dumps(config))
+    assert ghost_epochs(str(tmp_path), [1, 2, 3, 4]) == {1, 2}
+    assert ghost_epochs(str(tmp_path / "none"), [1, 2]) == frozenset()
+    rows = [_row(1, 0.5, 50.0, 1.0), _row(2, 0.95, 60.0, 1.0), _row(3, 0.6, 70.0, 1.0)]
+    rows.append(_row(4, 0.91, 80.0, 1.0))
+    assert summarize(rows, [0.9])["reached"][0.9]["epoch"] == 2
+    assert summarize(rows, [0.9], not_counted=frozenset({1, 2}))["reached"][0.9]["epoch"] == 4
+
+
 def test_time_to_success_rejects_an_empty_log():
     with pytest.raises(ValueError):
         summarize([], [0.9])
