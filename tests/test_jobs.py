@@ -144,3 +144,24 @@ def test_ghost_job_trains_the_ghost_until_its_gate_then_the_solid_obstacle(tmp_p
         "train.py --run-dir runs/s2-ghost-s2 --scenario s2 --seed 2 --epochs 25 --obstacle-ghost "
         "--curriculum 3@0.9:obstacle-ghost=false,collision-penalty=3 --keep-checkpoints 1 "
     ) in log
+
+
+@pytest.mark.parametrize("split, runs", [("0", 2), ("1", 4)])
+def test_physics_lift_job_runs_its_cases_side_by_side_on_a_share_of_the_card(tmp_path, split, runs):
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    (fake / "python3").write_text(
+        '#!/bin/bash\necho "$XLA_PYTHON_CLIENT_MEM_FRACTION python3 $*"\n'
+    )
+    (fake / "python3").chmod(0o755)
+    out = tmp_path / "out"
+    _helper(f"SPLIT={split} bash benchmarks/jobs/physics_lift.sh", out, fake)
+    logs = {p.stem: p.read_text() for p in out.glob("*.log")}
+    assert len(logs) == runs
+    share = f"{0.9 / runs:.2f} python3 train.py --run-dir runs/"
+    assert all(text.startswith(share) for text in logs.values()), logs
+    assert "--scenario s1 --epochs 8 --keep-checkpoints 1" in logs["s1-default-physics"]
+    assert (
+        "--scenario s2 --obstacle-ghost --timestep none --max-contact-points none --epochs 8"
+        in logs["s2-ghost-xml-physics"]
+    )

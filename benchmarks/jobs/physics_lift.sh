@@ -1,0 +1,29 @@
+# v40 (NOTES): does the default physics (0.008 s x 5, 12 contacts) slow the lift? Runs side
+# by side on one card, EPOCHS each (the per-epoch curves are the measure, not the clock):
+# S1 sparse on the default physics, and the S2 ghost on the scene file's physics; with
+# SPLIT=1 also S1 on each half of the default physics (the timestep, the contact cap).
+#   TL=480 bash benchmarks/jobs/physics_lift.sh      (SPLIT=1: four runs)
+source benchmarks/jobs/common.sh
+TL=${TL:-480}
+EPOCHS=${EPOCHS:-8}
+XML=(--timestep none --max-contact-points none)
+declare -A CASES=(
+  [s1-default-physics]="--scenario s1"
+  [s2-ghost-xml-physics]="--scenario s2 --obstacle-ghost ${XML[*]}"
+)
+if [ "${SPLIT:-0}" = 1 ]; then
+  CASES[s1-dt0.008-all-contacts]="--scenario s1 --timestep 0.008 --max-contact-points none"
+  CASES[s1-xml-dt-contacts12]="--scenario s1 --timestep none --max-contact-points 12"
+fi
+FRACTION=$(awk "BEGIN { printf \"%.2f\", 0.9 / ${#CASES[@]} }")
+for name in "${!CASES[@]}"; do
+  # shellcheck disable=SC2086
+  XLA_PYTHON_CLIENT_MEM_FRACTION=$FRACTION piece "runs/$name" "$name" "$TL" ${CASES[$name]} \
+    --epochs "$EPOCHS" --keep-checkpoints 1 >/dev/null &
+done
+wait
+for name in "${!CASES[@]}"; do
+  echo "== $name"
+  grep -E "^epoch" "$OUT/$name.log" | cut -c1-100
+  cp "runs/$name/metrics.csv" "$OUT/$name-metrics.csv" 2>/dev/null
+done
