@@ -62,10 +62,11 @@ def summarize(
             }
         )
     rates = [float(r["env_steps_per_s"]) for r in rows[1:]] or [float(rows[0]["env_steps_per_s"])]
+    counted = [s for s, r in zip(success, rows, strict=True) if int(r["epoch"]) not in not_counted]
     return {
         "epochs": len(rows),
-        "final_test_success": success[-1],
-        "best_test_success": max(success),
+        "final_test_success": counted[-1] if counted else None,  # of the counted epochs
+        "best_test_success": max(counted) if counted else None,
         "train_env_steps_per_s": statistics.median(rates),
         "reached": reached,
     }
@@ -108,9 +109,11 @@ def main(argv=None):
         s = summarize(rows, args.levels, args.max_collided, not_counted=ghost)
     except ValueError as e:
         p.error(str(e))
+    pct = lambda v: "-" if v is None else f"{100 * v:.1f}%"
+    counted = " (counted epochs)" if ghost else ""
     print(
-        f"{s['epochs']} epochs, final test success {100 * s['final_test_success']:.1f}%, "
-        f"best {100 * s['best_test_success']:.1f}%, "
+        f"{s['epochs']} epochs, final test success{counted} {pct(s['final_test_success'])}, "
+        f"best {pct(s['best_test_success'])}, "
         f"training {s['train_env_steps_per_s']:,.0f} env-steps/s"
     )
     cap = "" if args.max_collided is None else f", collisions <= {100 * args.max_collided:g}%"

@@ -261,7 +261,8 @@ def evaluate_policy(
         name: np.concatenate([p[name] for p in pieces])[:episodes] for name in pieces[0]
     }  # the padding past `episodes` is dropped here
 
-    table = outcome_table(outcomes, spec.has_obstacle)
+    # A ghost obstacle collides with nothing: no collision column, not a 0%.
+    table = outcome_table(outcomes, spec.obstacle_is_solid)
     if "target_band" in outcomes:
         table["by_target_band"] = band_split(
             outcomes["is_success"], outcomes["target_band"], env.TARGET_BANDS
@@ -308,6 +309,12 @@ def shaping_of(spec: RunSpec) -> dict:
     if not spec.has_obstacle:
         return {}
     return {name: spec.env_config[name] for name in SHAPING_FIELDS}
+
+
+def comparable_to_paper(spec: RunSpec) -> bool:
+    """False for an S2 run whose obstacle is a ghost (--obstacle-ghost): it is neither
+    trained nor tested on S2, so no paper row goes beside it."""
+    return spec.obstacle_is_solid or not spec.has_obstacle
 
 
 def paper_row(case: tuple[str, str] | None) -> dict | None:
@@ -438,7 +445,7 @@ def evaluate_loaded_run(
         "env_steps": policy.meta.get("env_steps"),
         **_identity(policy.spec),
         **result,
-        "paper": paper_row(case),
+        "paper": paper_row(case) if comparable_to_paper(policy.spec) else None,
         "device": jax.devices()[0].device_kind,
         "backend": jax.default_backend(),
         "time": datetime.datetime.now().isoformat(timespec="seconds"),

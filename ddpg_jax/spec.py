@@ -93,6 +93,11 @@ class RunSpec:
         return self.env == "fetch" and self.env_config["scenario"] == "s2"
 
     @property
+    def obstacle_is_solid(self) -> bool:
+        """S2 with an obstacle that collides (not --obstacle-ghost): collisions are measured."""
+        return self.has_obstacle and not self.env_config.get("obstacle_ghost", False)
+
+    @property
     def name(self) -> str:
         if self.env == "fetch":
             return f"{self.env_config['scenario']}-{self.env_config['reward']}"
@@ -472,7 +477,10 @@ def spec_after(
         except RunError as e:
             raise RunError(f"--curriculum: the stage after epoch {begins}: {e}") from None
         if new_run and not step:
-            settings = ", ".join(f"{option_flag(k)} {v:g}" for k, v in values.items())
+            settings = ", ".join(
+                f"{option_flag(k)} {str(v).lower() if isinstance(v, bool) else format(v, 'g')}"
+                for k, v in values.items()
+            )
             raise RunError(
                 f"--curriculum: the stage after epoch {begins} changes nothing: the run "
                 f"already has {settings} then"

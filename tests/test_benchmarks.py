@@ -70,7 +70,9 @@ def test_time_to_success_does_not_count_the_ghost_phase(tmp_path):
     rows = [_row(1, 0.5, 50.0, 1.0), _row(2, 0.95, 60.0, 1.0), _row(3, 0.6, 70.0, 1.0)]
     rows.append(_row(4, 0.91, 80.0, 1.0))
     assert summarize(rows, [0.9])["reached"][0.9]["epoch"] == 2
-    assert summarize(rows, [0.9], not_counted=frozenset({1, 2}))["reached"][0.9]["epoch"] == 4
+    later = summarize(rows, [0.9], not_counted=frozenset({1, 2}))
+    assert later["reached"][0.9]["epoch"] == 4 and later["best_test_success"] == 0.91
+    assert summarize(rows, [0.9], not_counted=frozenset({1, 2, 3, 4}))["best_test_success"] is None
 
 
 def test_time_to_success_rejects_an_empty_log():

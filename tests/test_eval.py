@@ -155,6 +155,14 @@ def test_the_case_column_names_the_s2_shaping_a_run_adds_to_the_paper():
     assert f"| c3 | {case} | 5 |" in evaluation.markdown_table([record])
     record |= {"collision_penalty": 0.0, "obstacle_clearance": 0.0, "obstacle_block_clearance": 0}
     assert "| c3 | s2 sparse, clearance 0 m | 5 |" in evaluation.markdown_table([record])
+    ghost_spec = spec_lib.build_spec({"scenario": "s2", "obstacle_ghost": True})
+    assert not ghost_spec.obstacle_is_solid and s2.obstacle_is_solid
+    assert not evaluation.comparable_to_paper(ghost_spec) and evaluation.comparable_to_paper(s2)
+    assert evaluation.comparable_to_paper(spec_lib.build_spec({"scenario": "s1"}))
+    table = evaluation.outcome_table(
+        {"is_success": np.ones(4), "collided": np.zeros(4)}, ghost_spec.obstacle_is_solid
+    )
+    assert table["collision"] is None  # not measured, so not a 0%
     ghost = record | {"obstacle_ghost": True}  # a run still in its ghost phase
     assert "| c3 | s2 sparse, clearance 0 m, ghost obstacle (not S2) | 5 |" in (
         evaluation.markdown_table([ghost])

@@ -1001,6 +1001,8 @@ def test_a_ghost_obstacle_stage_makes_it_solid_with_s2s_reward_bounds(tmp_path):
     assert plan().spec == spec
     with pytest.raises(run_lib.RunError, match="obstacle-ghost"):
         plan(curriculum=[(5, {"obstacle_ghost": 1.0})])  # a number, not a switch
+    with pytest.raises(run_lib.RunError, match="already has --obstacle-ghost true then"):
+        plan(curriculum=[(5, {"obstacle_ghost": True})])
     with pytest.raises(run_lib.RunError, match="obstacle-ghost"):
         plan(scenario="s1", curriculum=[])  # S1 has no obstacle to make a ghost
     # A resume may turn it solid too (the buffer's layout is S2's either way).
