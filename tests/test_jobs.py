@@ -130,6 +130,9 @@ def test_curriculum_job_stages_after_its_epoch_or_once_the_test_success_reaches_
     assert f"train.py --run-dir {run} --scenario s2 --seed 1 --epochs 40 --curriculum {stage} " in (
         log.read_text()
     )
+    _helper(f"SEED=1 WHEN={when} PHYSICS=xml bash benchmarks/jobs/curriculum.sh", out, fake)
+    xml = (out / f"{Path(run).name}-xml.log").read_text()
+    assert f"--run-dir {run}-xml " in xml and "--timestep none --max-contact-points none" in xml
 
 
 def test_ghost_job_trains_the_ghost_until_its_gate_then_the_solid_obstacle(tmp_path):
@@ -143,7 +146,12 @@ def test_ghost_job_trains_the_ghost_until_its_gate_then_the_solid_obstacle(tmp_p
     assert (
         "train.py --run-dir runs/s2-ghost-s2 --scenario s2 --seed 2 --epochs 25 --obstacle-ghost "
         "--curriculum 3@0.9:obstacle-ghost=false,collision-penalty=3 --keep-checkpoints 1 "
+        "--time-limit"
     ) in log
+    _helper("SEED=2 PHYSICS=xml bash benchmarks/jobs/ghost.sh", out, fake)
+    xml = (out / "s2-ghost-s2-xml.log").read_text()
+    assert "--run-dir runs/s2-ghost-s2-xml " in xml
+    assert "--keep-checkpoints 1 --timestep none --max-contact-points none --time-limit" in xml
 
 
 @pytest.mark.parametrize("split, runs", [("0", 2), ("1", 4)])

@@ -3,15 +3,19 @@
 # collision penalty 3 on the 3 cm spawn; evaluated once the run has its epochs, or
 # (EVAL=1) after any piece in which the obstacle has turned solid.
 #   SEED=0 TL=480 bash benchmarks/jobs/ghost.sh
+# PHYSICS=xml trains on the scene file's physics (0.005 s x 8, every contact; run dir
+# ...-xml), NOTES v40.
 source benchmarks/jobs/common.sh
 SEED=${SEED:-0}
 TL=${TL:-480}
 WHEN=${WHEN:-3@0.9}
 EPOCHS=${EPOCHS:-25}
 R=runs/s2-ghost-s$SEED
+PHYS=()
+[ "${PHYSICS:-default}" = xml ] && PHYS=(--timestep none --max-contact-points none) && R=$R-xml
 piece "$R" "$(basename "$R")" "$TL" --scenario s2 --seed "$SEED" --epochs "$EPOCHS" \
   --obstacle-ghost --curriculum "$WHEN:obstacle-ghost=false,collision-penalty=3" \
-  --keep-checkpoints 1
+  --keep-checkpoints 1 "${PHYS[@]}"
 solid() {
   python3 -c "import json, sys; c = json.load(open(sys.argv[1] + '/config.json')); \
 sys.exit(c['spec']['stages_begun'] < 1)" "$1" 2>/dev/null
