@@ -34,7 +34,8 @@ def summarize(
     if not rows:
         raise ValueError("metrics.csv has no rows")
     success = [float(r["test/is_success"]) for r in rows]
-    allowed = [int(r["epoch"]) not in not_counted for r in rows]
+    counts = [int(r["epoch"]) not in not_counted for r in rows]
+    allowed = counts
     if max_collided is not None:
         if any(not r.get("test/collided") for r in rows):
             raise ValueError("--max-collided needs test/collided in every metrics.csv row")
@@ -62,7 +63,7 @@ def summarize(
             }
         )
     rates = [float(r["env_steps_per_s"]) for r in rows[1:]] or [float(rows[0]["env_steps_per_s"])]
-    counted = [s for s, r in zip(success, rows, strict=True) if int(r["epoch"]) not in not_counted]
+    counted = [s for s, ok in zip(success, counts, strict=True) if ok]
     return {
         "epochs": len(rows),
         "final_test_success": counted[-1] if counted else None,  # of the counted epochs

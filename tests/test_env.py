@@ -366,8 +366,7 @@ def test_only_the_contacts_that_matter_are_computed():
     from mujoco.mjx._src.collision_driver import geom_pairs  # MJX's own candidate list
 
     def pairs(scenario, **config):
-        env = FetchPickAndPlace(EnvConfig(scenario=scenario, **config))
-        m = env.mj_model
+        m = FetchPickAndPlace(EnvConfig(scenario=scenario, **config)).mj_model
         name = lambda g: mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, int(g))
         return {frozenset((name(g1), name(g2))) for g1, g2, *_ in geom_pairs(m)}
 

@@ -6,6 +6,15 @@ OUT=${OUT:-runs/out}
 CACHE=${CACHE:-runs/jax-cache}
 EPISODES=${EPISODES:-100000}
 mkdir -p "$OUT" runs
+# The scene file's physics (0.005 s x 8, every contact) instead of the default (NOTES v40).
+XML_PHYSICS=(--timestep none --max-contact-points none)
+# PHYSICS=xml: the jobs that take it add $PHYS to train.py and $PHYS_SUFFIX to the run dir.
+PHYS=()
+PHYS_SUFFIX=
+if [ "${PHYSICS:-default}" = xml ]; then
+  PHYS=("${XML_PHYSICS[@]}")
+  PHYS_SUFFIX=-xml
+fi
 
 # piece RUN_DIR LOG SECONDS ARGS...: train RUN_DIR for SECONDS (compile included):
 # a fresh run with ARGS, or a --resume of it when it already has a checkpoint.

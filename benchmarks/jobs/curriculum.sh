@@ -10,8 +10,7 @@ TL=${TL:-540}
 WHEN=${WHEN:-25}
 EPOCHS=${EPOCHS:-40}
 case $WHEN in *@*) R=runs/s2-curriculum-gated-s$SEED ;; *) R=runs/s2-curriculum-fresh-s$SEED ;; esac
-PHYS=()
-[ "${PHYSICS:-default}" = xml ] && PHYS=(--timestep none --max-contact-points none) && R=$R-xml
+R=$R$PHYS_SUFFIX
 piece "$R" "$(basename "$R")" "$TL" --scenario s2 --seed "$SEED" --epochs "$EPOCHS" \
   --curriculum "$WHEN:collision-penalty=3,obstacle-clearance=0.03" --keep-checkpoints 1 \
   "${PHYS[@]}"

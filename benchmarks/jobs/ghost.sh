@@ -10,9 +10,7 @@ SEED=${SEED:-0}
 TL=${TL:-480}
 WHEN=${WHEN:-3@0.9}
 EPOCHS=${EPOCHS:-25}
-R=runs/s2-ghost-s$SEED
-PHYS=()
-[ "${PHYSICS:-default}" = xml ] && PHYS=(--timestep none --max-contact-points none) && R=$R-xml
+R=runs/s2-ghost-s$SEED$PHYS_SUFFIX
 piece "$R" "$(basename "$R")" "$TL" --scenario s2 --seed "$SEED" --epochs "$EPOCHS" \
   --obstacle-ghost --curriculum "$WHEN:obstacle-ghost=false,collision-penalty=3" \
   --keep-checkpoints 1 "${PHYS[@]}"

@@ -6,10 +6,9 @@
 source benchmarks/jobs/common.sh
 TL=${TL:-480}
 EPOCHS=${EPOCHS:-8}
-XML=(--timestep none --max-contact-points none)
 declare -A CASES=(
   [s1-default-physics]="--scenario s1"
-  [s2-ghost-xml-physics]="--scenario s2 --obstacle-ghost ${XML[*]}"
+  [s2-ghost-xml-physics]="--scenario s2 --obstacle-ghost ${XML_PHYSICS[*]}"
 )
 if [ "${SPLIT:-0}" = 1 ]; then
   CASES[s1-dt0.008-all-contacts]="--scenario s1 --timestep 0.008 --max-contact-points none"
