@@ -173,3 +173,19 @@ def test_physics_lift_job_runs_its_cases_side_by_side_on_a_share_of_the_card(tmp
         "--scenario s2 --obstacle-ghost --timestep none --max-contact-points none --epochs 8"
         in logs["s2-ghost-xml-physics"]
     )
+
+
+def test_physics_lift_job_s2_runs_the_real_task_on_the_scene_physics_for_two_seeds(tmp_path):
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    (fake / "python3").write_text('#!/bin/bash\necho "python3 $*"\n')
+    (fake / "python3").chmod(0o755)
+    out = tmp_path / "out"
+    _helper("S2=1 bash benchmarks/jobs/physics_lift.sh", out, fake)
+    logs = {p.stem: p.read_text() for p in out.glob("*.log")}
+    assert sorted(logs) == ["s2-c1-xml-physics-s0", "s2-c1-xml-physics-s1"]
+    for seed in (0, 1):
+        assert (
+            f"--scenario s2 --seed {seed} --timestep none --max-contact-points none --epochs 8"
+            in logs[f"s2-c1-xml-physics-s{seed}"]
+        )

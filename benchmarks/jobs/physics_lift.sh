@@ -3,6 +3,8 @@
 # S1 sparse on the default physics, and the S2 ghost on the scene file's physics; with
 # SPLIT=1 also S1 on each half of the default physics (the timestep, the contact cap).
 #   TL=480 bash benchmarks/jobs/physics_lift.sh      (SPLIT=1: four runs)
+# v42: S2=1 runs instead the real S2 task (the default collision penalty, C = 1) on the
+# scene file's physics, seeds 0 and 1, beside the default-physics runs stored for both.
 source benchmarks/jobs/common.sh
 TL=${TL:-480}
 EPOCHS=${EPOCHS:-8}
@@ -13,6 +15,12 @@ declare -A CASES=(
 if [ "${SPLIT:-0}" = 1 ]; then
   CASES[s1-dt0.008-all-contacts]="--scenario s1 --timestep 0.008 --max-contact-points none"
   CASES[s1-xml-dt-contacts12]="--scenario s1 --timestep none --max-contact-points 12"
+fi
+if [ "${S2:-0}" = 1 ]; then
+  CASES=(
+    [s2-c1-xml-physics-s0]="--scenario s2 --seed 0 ${XML_PHYSICS[*]}"
+    [s2-c1-xml-physics-s1]="--scenario s2 --seed 1 ${XML_PHYSICS[*]}"
+  )
 fi
 FRACTION=$(awk "BEGIN { printf \"%.2f\", 0.9 / ${#CASES[@]} }")
 for name in "${!CASES[@]}"; do
