@@ -38,17 +38,19 @@ from ddpg_jax.config import DDPGConfig
 # ~400 (2026-12-16, one tiny run of train.py); the slowdown is eval.py's S2/S1
 # ratio below (1504 / 1130). The epoch and the evaluation of S2 compile in
 # 132 s together (2026-12-16, the two in parallel).
+# Those were on 5 substeps of 0.008 s; a physics of more substeps costs in
+# proportion (substep_ratio), as eval.py measured below.
 CPU_STEP_SECONDS = 5.6e-3
 CPU_STEP_SECONDS_PER_ENV = 4.7e-4
 CPU_S2_SLOWDOWN = 1.33
 CPU_COMPILE_SECONDS = 65.0
 # eval.py on the same 2 cores, 1000 episodes in one chunk (2026-12-17, no JAX
 # cache): S2 ran 1,130 env-steps/s after a 55.5 s compile, S1 1,504 after
-# 37.6 s, both on the default physics (5 substeps). The slower, S2, prices any
+# 37.6 s, both on 0.008 s x 5 (the default then). The slower, S2, prices any
 # Fetch evaluation, scaled by the run's substeps: the S1 run on the scene
 # file's 8 ran 705 env-steps/s (2026-12-18), 1100 x 5/8 = 688.
 CPU_EVAL_ENV_STEPS_PER_S = 1100.0
-CPU_EVAL_SUBSTEPS = 5
+CPU_RATES_SUBSTEPS = 5  # the physics steps per env step of every rate above
 CPU_EVAL_COMPILE_SECONDS = 55.0
 # The learner on the same 2 cores (2026-12-18, train.py --env point, 40
 # updates an epoch): 13.2 s an epoch at batch 16384, 3.7 s at 4096, so about
@@ -104,8 +106,16 @@ def env_steps_per_s(spec, envs: int) -> float:
     """The run's env on this CPU, stepping ``envs`` envs at once (see CPU_STEP_SECONDS)."""
     if spec.env == "point":
         return CPU_POINT_ENV_STEPS_PER_S
-    slowdown = CPU_S2_SLOWDOWN if spec.has_obstacle else 1.0
+    slowdown = (CPU_S2_SLOWDOWN if spec.has_obstacle else 1.0) * substep_ratio(spec)
     return envs / ((CPU_STEP_SECONDS + envs * CPU_STEP_SECONDS_PER_ENV) * slowdown)
+
+
+def substep_ratio(spec) -> float:
+    """A Fetch run's physics steps per env step over the CPU rates' (CPU_RATES_SUBSTEPS):
+    the cost of its env step against the measured one's."""
+    from mjx_fetch.config import EnvConfig  # mjx_fetch imports mujoco: only when asked
+
+    return EnvConfig(**spec.env_config).n_substeps / CPU_RATES_SUBSTEPS
 
 
 def _compile_seconds(spec) -> float:
@@ -219,23 +229,20 @@ def cpu_resume_text(spec, epochs_left: int) -> str:
 
 def eval_cost_steps(spec, episodes: int) -> float:
     """A Fetch run's evaluation of ``episodes`` episodes in env steps of the
-    default physics: its own steps scaled by its substeps (the cost of a step)."""
-    from mjx_fetch.config import EnvConfig  # mjx_fetch imports mujoco: only when asked
-
-    substeps = EnvConfig(**spec.env_config).n_substeps
-    return episodes * spec.episode_length * substeps / CPU_EVAL_SUBSTEPS
+    measured 5-substep physics: its own steps scaled by substep_ratio (the cost of a step)."""
+    return episodes * spec.episode_length * substep_ratio(spec)
 
 
 def estimate_cpu_eval_seconds(runs: int, steps: float) -> float:
     """Wall time on this CPU of evaluating ``runs`` Fetch runs, ``steps`` env steps of
-    the default physics in all (eval_cost_steps): one compile a run and the steps,
+    the 5-substep physics in all (eval_cost_steps): one compile a run and the steps,
     at S2's measured rates."""
     return runs * CPU_EVAL_COMPILE_SECONDS + steps / CPU_EVAL_ENV_STEPS_PER_S
 
 
 def cpu_eval_text(episodes: int, steps: int, runs: int, fewer: int, cost_steps: float) -> str:
     """What evaluating ``runs`` Fetch runs on ``episodes`` episodes (``steps`` env
-    steps in all, ``cost_steps`` of them in default-physics steps: eval_cost_steps)
+    steps in all, ``cost_steps`` of them in 5-substep steps: eval_cost_steps)
     costs without an accelerator, and what ``fewer`` episodes would."""
 
     def cost(n):
@@ -244,8 +251,8 @@ def cpu_eval_text(episodes: int, steps: int, runs: int, fewer: int, cost_steps: 
     of_runs = f" for each of {runs} runs" if runs > 1 else ""
     return (
         f"{NO_ACCELERATOR}: {count(episodes, 'episode')}{of_runs} are {steps:,} env steps, "
-        f"~{cost(episodes)} at ~{CPU_EVAL_ENV_STEPS_PER_S:,.0f} env-steps/s (the default "
-        f"physics' {CPU_EVAL_SUBSTEPS} substeps; more cost more); pass --episodes "
+        f"~{cost(episodes)} at ~{CPU_EVAL_ENV_STEPS_PER_S:,.0f} env-steps/s (physics of "
+        f"{CPU_RATES_SUBSTEPS} substeps; more cost more); pass --episodes "
         f"{fewer} (~{cost(fewer)}) for a smaller check, or --allow-slow-cpu to run them here"
     )
 

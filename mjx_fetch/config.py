@@ -102,12 +102,14 @@ class EnvConfig:
     obstacle_ghost: bool = False
 
     # Physics. control_dt / timestep substeps per action. The defaults are the
-    # "dt0.008x5,contacts12" variant below: 5 substeps of 0.008 s and at most
-    # 12 contacts per condim group, 2.1x the scene's own 0.005 x 8 with every
-    # contact in S2 on an H100, within the parity limits (benchmarks/RESULTS.md).
+    # "contacts12" variant below: the scene's own 8 substeps of 0.005 s with at
+    # most 12 contacts per condim group, 1.34x the scene as written in S2 on an
+    # H100. The faster 0.008 s x 5 ("dt0.008x5,contacts12", 2.1x) keeps parity
+    # but training learns the lift epochs later on it (benchmarks/RESULTS.md,
+    # "Which physics learns the lift"), so it is an option, not the default.
     # None keeps the XML's setting (timestep, iterations) or every contact.
     control_dt: float = 0.04
-    timestep: float | None = 0.008
+    timestep: float | None = None
     solver_iterations: int | None = None
     solver_ls_iterations: int | None = None
     # MJX keeps at most this many contacts per condim group (the deepest),
@@ -297,9 +299,9 @@ _VARIANT_CHANGES: dict[str, dict] = {
     # Fewer contact rows: at most N contacts per condim group, the deepest.
     # Under the scripted expert at most 8 condim-3 contacts are active at
     # once, under random actions at most 16 (fingers and palm on the table).
-    "contacts12": {"max_contact_points": 12},
+    "contacts12": {"max_contact_points": 12},  # EnvConfig's defaults
     "contacts16": {"max_contact_points": 16},
-    # EnvConfig's defaults.
+    # The defaults until the lift was seen to come late on it (RESULTS.md).
     "dt0.008x5,contacts12": {"timestep": 0.008, "max_contact_points": 12},
 }
 PHYSICS_VARIANTS: dict[str, dict] = {

@@ -399,17 +399,20 @@ def test_max_contact_points_caps_every_condim_group():
     assert per_condim(uncapped) == [0, 11, 0, 20, 8]
 
 
-def test_default_physics_is_the_fast_variant_and_xml_physics_the_scene_file(monkeypatch):
+def test_default_physics_is_the_scene_timestep_with_the_contact_cap(monkeypatch):
     from mjx_fetch.config import PHYSICS_VARIANTS
 
-    fast = FetchPickAndPlace(EnvConfig())
+    default = FetchPickAndPlace(EnvConfig())
+    assert default.n_substeps == 8 and abs(default.dt - 0.04) < 1e-9
+    assert abs(float(default.mj_model.opt.timestep) - 0.005) < 1e-12
+    assert EnvConfig(**PHYSICS_VARIANTS["contacts12"]) == EnvConfig()
+    fast = FetchPickAndPlace(EnvConfig(**PHYSICS_VARIANTS["dt0.008x5,contacts12"]))
     assert fast.n_substeps == 5 and abs(fast.dt - 0.04) < 1e-9
     xml = FetchPickAndPlace(EnvConfig(**PHYSICS_VARIANTS["xml"]))
-    assert xml.n_substeps == 8 and abs(xml.dt - 0.04) < 1e-9
-    assert EnvConfig(**PHYSICS_VARIANTS["dt0.008x5,contacts12"]) == EnvConfig()
+    assert xml.n_substeps == 8 and xml.config.max_contact_points is None
     # EnvConfig knows the substeps before any model (CPU cost estimates use it);
     # the env checks that its scene agrees.
-    assert (EnvConfig().n_substeps, xml.config.n_substeps) == (5, 8)
+    assert (EnvConfig().n_substeps, fast.config.n_substeps) == (8, 5)
     import mjx_fetch.config
 
     monkeypatch.setattr(mjx_fetch.config, "XML_TIMESTEP", 0.004)

@@ -400,15 +400,15 @@ def test_a_long_fetch_evaluation_on_cpu_is_refused_with_its_cost(tmp_path):
     assert "pass --episodes 1000" in err and "--allow-slow-cpu" in err
     assert not (fetch_run / "eval.json").exists()
     # Priced at the measured CPU evaluation (RESULTS.md): 1000 S2 episodes took 152 s
-    # on the default physics' 5 substeps; this run's scene-file physics has 8, and
+    # on 0.008 s x 5 substeps; this run's scene-file physics has 8, and
     # its 1000 episodes took 3 min 10 s.
     assert 120 < resources.estimate_cpu_eval_seconds(1, 1000 * 100) < 180
     _, xml_spec = trained.read_run_spec(fetch_run)
-    _, default_spec = trained.read_run_spec(committed / "s2-sparse-penalty1-2048envs")
-    assert resources.eval_cost_steps(default_spec, 1000) == 1000 * 100
+    _, five_substep_spec = trained.read_run_spec(committed / "s2-sparse-penalty1-2048envs")
+    assert resources.eval_cost_steps(five_substep_spec, 1000) == 1000 * 100
     assert resources.eval_cost_steps(xml_spec, 1000) == 1000 * 100 * 8 / 5
     assert 170 < resources.estimate_cpu_eval_seconds(1, resources.eval_cost_steps(xml_spec, 1000)) < 230  # fmt: skip
-    assert "~4.1 hours at ~1,100 env-steps/s (the default physics' 5 substeps" in err
+    assert "~4.1 hours at ~1,100 env-steps/s (physics of 5 substeps" in err
     assert "--episodes 1000 (~3 min)" in err  # as train.py's notice offers it
     assert [resources.duration(s) for s in (90, 600, 9000, 280_000)] == [
         "90 s",

@@ -168,7 +168,10 @@ def test_physics_lift_job_runs_its_cases_side_by_side_on_a_share_of_the_card(tmp
     assert len(logs) == runs
     share = f"{0.9 / runs:.2f} python3 train.py --run-dir runs/"
     assert all(text.startswith(share) for text in logs.values()), logs
-    assert "--scenario s1 --epochs 8 --keep-checkpoints 1" in logs["s1-default-physics"]
+    assert (
+        "--scenario s1 --timestep 0.008 --max-contact-points 12 --epochs 8 --keep-checkpoints 1"
+        in logs["s1-dt0.008x5-contacts12"]
+    )
     assert (
         "--scenario s2 --obstacle-ghost --timestep none --max-contact-points none --epochs 8"
         in logs["s2-ghost-xml-physics"]

@@ -6,7 +6,7 @@ OUT=${OUT:-runs/out}
 CACHE=${CACHE:-runs/jax-cache}
 EPISODES=${EPISODES:-100000}
 mkdir -p "$OUT" runs
-# The scene file's physics (0.005 s x 8, every contact) instead of the default (NOTES v40).
+# The scene file's physics as written (0.005 s x 8, every contact; the default caps contacts at 12).
 XML_PHYSICS=(--timestep none --max-contact-points none)
 # PHYSICS=xml: the jobs that take it add $PHYS to train.py and $PHYS_SUFFIX to the run dir.
 PHYS=()

@@ -1,15 +1,15 @@
-# v40 (NOTES): does the default physics (0.008 s x 5, 12 contacts) slow the lift? Runs side
-# by side on one card, EPOCHS each (the per-epoch curves are the measure, not the clock):
-# S1 sparse on the default physics, and the S2 ghost on the scene file's physics; with
-# SPLIT=1 also S1 on each half of the default physics (the timestep, the contact cap).
+# v40 (NOTES): does the then default physics (0.008 s x 5, 12 contacts) slow the lift? Runs
+# side by side on one card, EPOCHS each (the per-epoch curves are the measure, not the clock):
+# S1 sparse on that physics, and the S2 ghost on the scene file's physics; with SPLIT=1
+# also S1 on each half of it (the timestep; the contact cap, today's default: v43).
 #   TL=480 bash benchmarks/jobs/physics_lift.sh      (SPLIT=1: four runs)
 # v42: S2=1 runs instead the real S2 task (the default collision penalty, C = 1) on the
-# scene file's physics, seeds 0 and 1, beside the default-physics runs stored for both.
+# scene file's physics, seeds 0 and 1, beside the 0.008 s x 5 runs stored for both.
 source benchmarks/jobs/common.sh
 TL=${TL:-480}
 EPOCHS=${EPOCHS:-8}
 declare -A CASES=(
-  [s1-default-physics]="--scenario s1"
+  [s1-dt0.008x5-contacts12]="--scenario s1 --timestep 0.008 --max-contact-points 12"
   [s2-ghost-xml-physics]="--scenario s2 --obstacle-ghost ${XML_PHYSICS[*]}"
 )
 if [ "${SPLIT:-0}" = 1 ]; then
