@@ -8,6 +8,7 @@ and, with AsyncVectorEnv, on all cores of the same machine, so that the ratio
 is measured in one run.
 
     python benchmarks/env_throughput.py --envs 1024 4096 16384 --out results.json
+    python benchmarks/env_throughput.py --variant dt0.008x5,contacts12   # another physics
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import jax
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from mjx_fetch import EnvConfig, FetchPickAndPlace  # noqa: E402
+from mjx_fetch.config import PHYSICS_VARIANTS  # noqa: E402
 
 
 def make_random_rollout(env: FetchPickAndPlace, num_envs: int, steps: int):
@@ -71,6 +73,7 @@ def measure_mjx(
         "backend": "mjx",
         "scenario": scenario,
         "xml": None if xml_path is None else str(xml_path),
+        "physics": {k: getattr(config, k) for k in PHYSICS_VARIANTS["xml"]},
         "num_envs": num_envs,
         "steps": steps,
         "substeps": env.n_substeps,
@@ -120,6 +123,11 @@ def main(argv=None):
     p.add_argument("--reference-seconds", type=float, default=10.0, help="0 skips the reference")
     p.add_argument("--reference-workers", type=int, default=os.cpu_count())
     p.add_argument("--xml", help="another scene file to time (default: the project's)")
+    p.add_argument(
+        "--variant",
+        choices=list(PHYSICS_VARIANTS),
+        help="a named physics of mjx_fetch/config.py (default: EnvConfig's)",
+    )
     p.add_argument("--out", help="write all rows as JSON here")
     args = p.parse_args(argv)
     if any(n < 1 for n in args.envs) or args.steps < 1 or args.repeats < 1:
@@ -133,7 +141,10 @@ def main(argv=None):
     print(f"jax {jax.__version__} on {jax.devices()[0].device_kind}", flush=True)
     for scenario in args.scenarios:
         for n in args.envs:
-            rows.append(measure_mjx(scenario, n, args.steps, args.repeats, xml_path=args.xml))
+            physics = PHYSICS_VARIANTS[args.variant] if args.variant else {}
+            rows.append(
+                measure_mjx(scenario, n, args.steps, args.repeats, xml_path=args.xml, **physics)
+            )
             print(rows[-1], flush=True)
     if args.out:
         with open(args.out, "w") as f:

@@ -547,3 +547,23 @@ def test_dense_toy_trains_both_rewards_and_tabulates_them(tmp_path, capsys):
     assert_one_line_usage_error(
         dense_toy.main, ["--grip", "0.5", "--fingers", "24"], capsys, "give one"
     )
+
+
+def test_env_throughput_times_the_named_physics_and_records_it(monkeypatch, capsys):
+    """--variant passes a named physics to the env; each row says which it was."""
+    from benchmarks import env_throughput
+
+    seen = []
+
+    def measure(scenario, n, steps, repeats, xml_path=None, **physics):
+        seen.append(physics)
+        return {"backend": "mjx", "scenario": scenario, "num_envs": n, "env_steps_per_s": 1.0,
+                "compile_s": 0.0}  # fmt: skip
+
+    monkeypatch.setattr(env_throughput, "measure_mjx", measure)
+    base = ["--envs", "4", "--scenarios", "s1", "--reference-seconds", "0"]
+    env_throughput.main([*base, "--variant", "dt0.008x5,contacts12"])
+    env_throughput.main(base)
+    assert seen[0]["timestep"] == 0.008 and seen[0]["max_contact_points"] == 12
+    assert seen[1] == {}
+    assert "| mjx | s1 | 4 |" in capsys.readouterr().out
