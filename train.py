@@ -106,12 +106,16 @@ ENV_HELP = {
     "distance_threshold": (float, "success radius around the target (m)"),
     "action_cost": (float, "--env point only: reward -action_cost * |a|^2 per step [0]"),
     "obstacle_threshold": (float, "sparse S2 penalty when the obstacle is nearer than this (m)"),
-    "timestep": (float | None, "physics timestep (s; 'none': the XML's)"),
+    "timestep": (
+        float | None,
+        "physics timestep (s; 'none': the XML's 0.005) [none; 0.008 steps 1.6x faster but "
+        "training learns the lift later on it]",
+    ),
     "solver_iterations": (int | None, "MJX solver iterations ('none': the XML's)"),
     "solver_ls_iterations": (int | None, "MJX line-search iterations ('none': the XML's)"),
     "max_contact_points": (
         int | None,
-        "contacts kept per condim group, the deepest ('none': all candidates)",
+        "contacts kept per condim group, the deepest ('none': all candidates) [12]",
     ),
 }
 ENV_CHOICES = {

@@ -731,6 +731,12 @@ def test_the_default_preset_charges_obstacle_contact_in_s2_only(tmp_path):
     assert "[default preset: 1, paper: 0]" in " ".join(
         train_cli.build_parser().format_help().split()
     )
+    # The physics a run gets without flags, as --help states it: the scene
+    # file's timestep (stored as None) with the 12-contact cap.
+    assert (s2.env_config["timestep"], s2.env_config["max_contact_points"]) == (None, 12)
+    help_text = " ".join(train_cli.build_parser().format_help().split())
+    assert "'none': the XML's 0.005) [none;" in help_text
+    assert "('none': all candidates) [12]" in help_text
 
 
 def test_resume_of_a_run_stored_before_a_field_existed_reads_it_as_trained(tmp_path):
