@@ -68,6 +68,11 @@ def time_donating_epoch(train_epoch, state, n_cycles: int, repeats: int) -> tupl
     return first - best, best / n_cycles
 
 
+# A profile written before its shape named the physics was measured on the
+# defaults of then: 0.008 s x 5 with the 12-contact cap.
+SHAPE_BEFORE_PHYSICS = {"timestep": 0.008, "max_contact_points": 12}
+
+
 def shape(env_config: EnvConfig, config) -> dict:
     """What a profile is measured for: a partial one resumes only on the same."""
     return {
@@ -78,6 +83,8 @@ def shape(env_config: EnvConfig, config) -> dict:
         "n_batches": config.n_batches,
         "batch_size": config.batch_size,
         "compute_dtype": config.compute_dtype,
+        "timestep": env_config.timestep,  # None: the scene file's
+        "max_contact_points": env_config.max_contact_points,
     }
 
 
@@ -85,6 +92,7 @@ def resumable(known: dict, here: dict) -> str | None:
     """Why the partial profile ``known`` cannot resume on ``here`` (a ``shape``), or None."""
     if known.get("complete"):
         return "that profile is complete already"
+    known = {**SHAPE_BEFORE_PHYSICS, **known}
     differ = [f"{k} {known.get(k)!r} (here {v!r})" for k, v in here.items() if known.get(k) != v]
     return "measured for another shape or card: " + ", ".join(differ) if differ else None
 

@@ -76,7 +76,10 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--episodes", type=int, default=256)
     p.add_argument(
-        "--variants", nargs="+", choices=list(VARIANTS), default=["xml", "dt0.008x5,contacts12"]
+        "--variants",
+        nargs="+",
+        choices=list(VARIANTS),
+        default=["xml", "contacts12", "dt0.008x5,contacts12"],  # contacts12: EnvConfig's
     )
     p.add_argument("--grip", type=float, nargs="+", default=[1.0, 0.5, 0.25])
     p.add_argument("--noise", type=int, nargs="+", choices=(0, 1), default=[0, 1])

@@ -249,10 +249,11 @@ def cpu_eval_text(episodes: int, steps: int, runs: int, fewer: int, cost_steps: 
         return duration(estimate_cpu_eval_seconds(runs, cost_steps * n / episodes))
 
     of_runs = f" for each of {runs} runs" if runs > 1 else ""
+    rate = CPU_EVAL_ENV_STEPS_PER_S * steps / cost_steps
     return (
         f"{NO_ACCELERATOR}: {count(episodes, 'episode')}{of_runs} are {steps:,} env steps, "
-        f"~{cost(episodes)} at ~{CPU_EVAL_ENV_STEPS_PER_S:,.0f} env-steps/s (physics of "
-        f"{CPU_RATES_SUBSTEPS} substeps; more cost more); pass --episodes "
+        f"~{cost(episodes)} at ~{rate:,.0f} env-steps/s (~{CPU_EVAL_ENV_STEPS_PER_S:,.0f} on "
+        f"{CPU_RATES_SUBSTEPS} substeps a step, fewer on more); pass --episodes "
         f"{fewer} (~{cost(fewer)}) for a smaller check, or --allow-slow-cpu to run them here"
     )
 

@@ -228,6 +228,21 @@ def test_epoch_profile_resumes_a_partial_one_measuring_only_what_it_lacks(
     assert_one_line_usage_error(
         epoch_profile.main, [*flags, "--resume", str(tmp_path / "none.json")], capsys, "none.json"
     )
+    # Another physics is another shape. A file that predates the physics keys was
+    # measured on 0.008 s x 5 with 12 contacts: refused on today's default, taken
+    # with --timestep 0.008.
+    assert partial["timestep"] is None and partial["max_contact_points"] == 12
+    path.write_text(json.dumps(partial))
+    assert_one_line_usage_error(
+        epoch_profile.main, [*flags, "--timestep", "0.008", "--resume", str(path)], capsys,
+        "timestep None (here 0.008)",
+    )  # fmt: skip
+    older = {k: v for k, v in partial.items() if k not in ("timestep", "max_contact_points")}
+    path.write_text(json.dumps(older))
+    assert_one_line_usage_error(
+        epoch_profile.main, [*flags, "--resume", str(path)], capsys, "timestep 0.008 (here None)"
+    )
+    assert epoch_profile.resumable(older, {**partial, "timestep": 0.008}) is None
 
 
 def test_sweep_reports_each_case_and_a_failed_one(tmp_path):
@@ -550,7 +565,7 @@ def test_dense_toy_trains_both_rewards_and_tabulates_them(tmp_path, capsys):
 
 
 def test_env_throughput_times_the_named_physics_and_records_it(monkeypatch, capsys):
-    """--variant passes a named physics to the env; each row says which it was."""
+    """--variant passes a named physics to the env, and a row says which it timed."""
     from benchmarks import env_throughput
 
     seen = []
@@ -567,3 +582,11 @@ def test_env_throughput_times_the_named_physics_and_records_it(monkeypatch, caps
     assert seen[0]["timestep"] == 0.008 and seen[0]["max_contact_points"] == 12
     assert seen[1] == {}
     assert "| mjx | s1 | 4 |" in capsys.readouterr().out
+
+    # A row names its physics (the rollout and its timing stubbed: no compile).
+    monkeypatch.undo()
+    monkeypatch.setattr(env_throughput, "make_random_rollout", lambda env, n, steps: None)
+    monkeypatch.setattr(env_throughput, "best_time", lambda fn, repeats: (3.0, 0.5))
+    row = env_throughput.measure_mjx("s1", 4, 5, 1, timestep=0.008)
+    assert row["physics"]["timestep"] == 0.008 and row["physics"]["max_contact_points"] == 12
+    assert row["substeps"] == 5 and row["env_steps_per_s"] == 4 * 5 / 0.5

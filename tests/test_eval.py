@@ -408,7 +408,7 @@ def test_a_long_fetch_evaluation_on_cpu_is_refused_with_its_cost(tmp_path):
     assert resources.eval_cost_steps(five_substep_spec, 1000) == 1000 * 100
     assert resources.eval_cost_steps(xml_spec, 1000) == 1000 * 100 * 8 / 5
     assert 170 < resources.estimate_cpu_eval_seconds(1, resources.eval_cost_steps(xml_spec, 1000)) < 230  # fmt: skip
-    assert "~4.1 hours at ~1,100 env-steps/s (physics of 5 substeps" in err
+    assert "~4.1 hours at ~688 env-steps/s (~1,100 on 5 substeps a step" in err
     assert "--episodes 1000 (~3 min)" in err  # as train.py's notice offers it
     assert [resources.duration(s) for s in (90, 600, 9000, 280_000)] == [
         "90 s",

@@ -192,3 +192,14 @@ def test_physics_lift_job_s2_runs_the_real_task_on_the_scene_physics_for_two_see
             f"--scenario s2 --seed {seed} --timestep none --max-contact-points none --epochs 8"
             in logs[f"s2-c1-xml-physics-s{seed}"]
         )
+
+
+def test_epoch_profile_job_profiles_on_the_timestep_it_is_given(tmp_path):
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    (fake / "python3").write_text('#!/bin/bash\necho "python3 $*"\n')
+    (fake / "python3").chmod(0o755)
+    given = _helper("TIMESTEP=0.008 bash benchmarks/jobs/epoch_profile.sh", tmp_path / "a", fake)
+    assert "--compute-dtype float32 --timestep 0.008 --out " in given.stdout, given
+    default = _helper("bash benchmarks/jobs/epoch_profile.sh", tmp_path / "b", fake)
+    assert "epoch_profile.py" in default.stdout and "--timestep" not in default.stdout

@@ -660,16 +660,17 @@ def test_cpu_prices_the_learner_updates_and_checks_the_point_env_too(tmp_path):
 def test_cpu_estimate_of_the_paper_preset_matches_the_run_trained_on_these_cores(tmp_path):
     """benchmarks/trained/paper-s1-sparse-250envs took 9374 s on the 2 cores by its
     own clock (RESULTS.md), on 0.008 s x 5; the estimate, fitted to one cycle's
-    profile and not to this run, lands within 15% of it. The same command on the
-    default physics' 8 substeps (paper-s1-sparse-250envs-xml-epoch6) took 571 s
-    an epoch at epochs 3-6, which the substeps' scaling prices within 15% too.
+    profile and not to this run, lands within 15% of it. The same command on 8
+    substeps (paper-s1-sparse-250envs-xml-epoch6: the scene file's physics, the
+    default's timestep without its contact cap) took 571 s an epoch at epochs
+    3-6, which the substeps' scaling prices within 10% (unscaled: 480 s).
     S2 steps slower, fewer envs at once slower."""
     paper = {"preset": "paper", "num_envs": 250, "n_cycles": 10, "allow_slow_cpu": True}
     v32 = run_lib.plan_run({**paper, "timestep": 0.008, "run_dir": str(tmp_path / "v")}, backend="cpu")  # fmt: skip
     assert resources.estimate_cpu_seconds(v32.spec) == pytest.approx(9374, rel=0.15)
     s1 = run_lib.plan_run({**paper, "run_dir": str(tmp_path / "a")}, backend="cpu")
     epoch = resources.estimate_cpu_seconds(s1.spec, 6) - resources.estimate_cpu_seconds(s1.spec, 5)
-    assert epoch == pytest.approx(571, rel=0.15)
+    assert epoch == pytest.approx(571, rel=0.1)
     assert "env-steps/s at 250 envs" in s1.notice.splitlines()[0]
     s2 = run_lib.plan_run({**paper, "scenario": "s2", "run_dir": str(tmp_path / "b")}, backend="cpu")  # fmt: skip
     assert resources.env_steps_per_s(s2.spec, 250) < resources.env_steps_per_s(s1.spec, 250)

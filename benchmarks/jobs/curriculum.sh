@@ -2,8 +2,9 @@
 # per call (a second call on the same warm machine resumes with the buffer); evaluated
 # once the run has trained its 40 epochs.    SEED=0 TL=540 bash benchmarks/jobs/curriculum.sh
 # WHEN=25@0.8 stages it after the first epoch from 25 on that tests at 80% or more
-# (run dir ...-gated-sSEED), instead of after epoch 25. PHYSICS=xml trains on the scene
-# file's physics (0.005 s x 8, every contact; run dir ...-xml), NOTES v40.
+# (run dir ...-gated-sSEED), instead of after epoch 25. The default physics: 0.005 s x 8
+# with the 12-contact cap (since NOTES v43; v17 ran on 0.008 s x 5). PHYSICS=xml lifts the
+# cap (the scene file as written; run dir ...-xml).
 source benchmarks/jobs/common.sh
 SEED=${SEED:-0}
 TL=${TL:-540}

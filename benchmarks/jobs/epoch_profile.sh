@@ -2,17 +2,21 @@
 # under a timeout: each term is written as it lands.   PT=240 bash benchmarks/jobs/epoch_profile.sh
 # RESUME=PARTIAL.json measures only the terms that an earlier, cut-short profile of the same
 # shape and card lacks; on another card (refused) it measures a fresh one in the time left:
-#   RESUME=benchmarks/logs/2026-12-21-epoch-profile-s2-2048-float32-h100.json PT=200 bash ...
+#   RESUME=benchmarks/logs/2026-12-21-epoch-profile-s2-2048-float32-h100.json TIMESTEP=0.008 \
+#     PT=200 bash ...        (that profile's physics: 0.008 s x 5, the default of then)
+# TIMESTEP=T profiles on that timestep instead of the default physics' (the scene file's).
 source benchmarks/jobs/common.sh
 PT=${PT:-240}
 DTYPE=${DTYPE:-float32}
 RESUME=${RESUME:-}
+TIMESTEP=${TIMESTEP:-}
 json="$OUT/profile_$DTYPE.json" log="$OUT/profile_$DTYPE.log"
 : >"$log"  # the fallback below reads this call's log only
 start=$SECONDS
 profile() {
   timeout "$1" python3 benchmarks/epoch_profile.py --scenario s2 --num-envs 2048 --n-batches 2000 \
-    --n-cycles 1 --repeats 2 --compute-dtype "$DTYPE" --out "$json" "${@:2}" >>"$log" 2>&1
+    --n-cycles 1 --repeats 2 --compute-dtype "$DTYPE" ${TIMESTEP:+--timestep "$TIMESTEP"} \
+    --out "$json" "${@:2}" >>"$log" 2>&1
 }
 if [ -n "$RESUME" ]; then
   cp "$RESUME" "$json" || exit 2

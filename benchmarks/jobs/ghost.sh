@@ -3,8 +3,8 @@
 # collision penalty 3 on the 3 cm spawn; evaluated once the run has its epochs, or
 # (EVAL=1) after any piece in which the obstacle has turned solid.
 #   SEED=0 TL=480 bash benchmarks/jobs/ghost.sh
-# PHYSICS=xml trains on the scene file's physics (0.005 s x 8, every contact; run dir
-# ...-xml), NOTES v40.
+# The default physics: 0.005 s x 8 with the 12-contact cap (since NOTES v43; v39 ran on
+# 0.008 s x 5). PHYSICS=xml lifts the cap (the scene file as written; run dir ...-xml).
 source benchmarks/jobs/common.sh
 SEED=${SEED:-0}
 TL=${TL:-480}

@@ -3,7 +3,7 @@
 # S1 sparse on that physics, and the S2 ghost on the scene file's physics; with SPLIT=1
 # also S1 on each half of it (the timestep; the contact cap, today's default: v43).
 #   TL=480 bash benchmarks/jobs/physics_lift.sh      (SPLIT=1: four runs)
-# v42: S2=1 runs instead the real S2 task (the default collision penalty, C = 1) on the
+# v42: S2=1 runs instead (SPLIT is then ignored) the real S2 task (the default collision penalty, C = 1) on the
 # scene file's physics, seeds 0 and 1, beside the 0.008 s x 5 runs stored for both.
 source benchmarks/jobs/common.sh
 TL=${TL:-480}
