@@ -45,6 +45,16 @@ def test_each_job_script_parses(script):
     assert done.returncode == 0, done.stderr
 
 
+def _echoing_python(tmp_path: Path, prefix: str = "") -> Path:
+    """A folder whose ``python3`` prints its command line (after ``prefix``, expanded
+    by bash) instead of running it: what a job would run, without running it."""
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    (fake / "python3").write_text(f'#!/bin/bash\necho "{prefix}python3 $*"\n')
+    (fake / "python3").chmod(0o755)
+    return fake
+
+
 def test_finished_reads_the_runs_epochs_from_its_config_and_checkpoint(tmp_path):
     run = tmp_path / "run"
     shutil.copytree(TRAINED, run)
@@ -91,10 +101,7 @@ def test_then_profile_runs_the_job_and_profiles_only_in_the_time_left(tmp_path):
 
 
 def test_piece_resumes_with_the_jobs_keep_checkpoints_and_not_its_other_flags(tmp_path):
-    fake = tmp_path / "bin"
-    fake.mkdir()
-    (fake / "python3").write_text('#!/bin/bash\necho "python3 $*"\n')
-    (fake / "python3").chmod(0o755)
+    fake = _echoing_python(tmp_path)
     run, out = tmp_path / "run", tmp_path / "out"
     call = f"piece {run} log 60 --scenario s1 --keep-checkpoints 30"
     fresh = _helper(call, out, fake)
@@ -119,10 +126,7 @@ def test_piece_resumes_with_the_jobs_keep_checkpoints_and_not_its_other_flags(tm
 def test_curriculum_job_stages_after_its_epoch_or_once_the_test_success_reaches_it(
     tmp_path, when, run
 ):
-    fake = tmp_path / "bin"
-    fake.mkdir()
-    (fake / "python3").write_text('#!/bin/bash\necho "python3 $*"\n')
-    (fake / "python3").chmod(0o755)
+    fake = _echoing_python(tmp_path)
     out = tmp_path / "out"
     _helper(f"SEED=1 WHEN={when} bash benchmarks/jobs/curriculum.sh", out, fake)
     (log,) = out.glob(f"{Path(run).name}.log")
@@ -136,10 +140,7 @@ def test_curriculum_job_stages_after_its_epoch_or_once_the_test_success_reaches_
 
 
 def test_ghost_job_trains_the_ghost_until_its_gate_then_the_solid_obstacle(tmp_path):
-    fake = tmp_path / "bin"
-    fake.mkdir()
-    (fake / "python3").write_text('#!/bin/bash\necho "python3 $*"\n')
-    (fake / "python3").chmod(0o755)
+    fake = _echoing_python(tmp_path)
     out = tmp_path / "out"
     _helper("SEED=2 bash benchmarks/jobs/ghost.sh", out, fake)
     log = (out / "s2-ghost-s2.log").read_text()
@@ -156,12 +157,7 @@ def test_ghost_job_trains_the_ghost_until_its_gate_then_the_solid_obstacle(tmp_p
 
 @pytest.mark.parametrize("split, runs", [("0", 2), ("1", 4)])
 def test_physics_lift_job_runs_its_cases_side_by_side_on_a_share_of_the_card(tmp_path, split, runs):
-    fake = tmp_path / "bin"
-    fake.mkdir()
-    (fake / "python3").write_text(
-        '#!/bin/bash\necho "$XLA_PYTHON_CLIENT_MEM_FRACTION python3 $*"\n'
-    )
-    (fake / "python3").chmod(0o755)
+    fake = _echoing_python(tmp_path, prefix="$XLA_PYTHON_CLIENT_MEM_FRACTION ")
     out = tmp_path / "out"
     _helper(f"SPLIT={split} bash benchmarks/jobs/physics_lift.sh", out, fake)
     logs = {p.stem: p.read_text() for p in out.glob("*.log")}
@@ -179,10 +175,7 @@ def test_physics_lift_job_runs_its_cases_side_by_side_on_a_share_of_the_card(tmp
 
 
 def test_physics_lift_job_s2_runs_the_real_task_on_the_scene_physics_for_two_seeds(tmp_path):
-    fake = tmp_path / "bin"
-    fake.mkdir()
-    (fake / "python3").write_text('#!/bin/bash\necho "python3 $*"\n')
-    (fake / "python3").chmod(0o755)
+    fake = _echoing_python(tmp_path)
     out = tmp_path / "out"
     _helper("S2=1 bash benchmarks/jobs/physics_lift.sh", out, fake)
     logs = {p.stem: p.read_text() for p in out.glob("*.log")}
@@ -195,10 +188,7 @@ def test_physics_lift_job_s2_runs_the_real_task_on_the_scene_physics_for_two_see
 
 
 def test_epoch_profile_job_profiles_on_the_timestep_it_is_given(tmp_path):
-    fake = tmp_path / "bin"
-    fake.mkdir()
-    (fake / "python3").write_text('#!/bin/bash\necho "python3 $*"\n')
-    (fake / "python3").chmod(0o755)
+    fake = _echoing_python(tmp_path)
     given = _helper("TIMESTEP=0.008 bash benchmarks/jobs/epoch_profile.sh", tmp_path / "a", fake)
     assert "--compute-dtype float32 --timestep 0.008 --out " in given.stdout, given
     default = _helper("bash benchmarks/jobs/epoch_profile.sh", tmp_path / "b", fake)
