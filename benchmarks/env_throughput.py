@@ -23,7 +23,7 @@ import jax
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from mjx_fetch import EnvConfig, FetchPickAndPlace  # noqa: E402
-from mjx_fetch.config import PHYSICS_VARIANTS  # noqa: E402
+from mjx_fetch.config import PHYSICS_VARIANTS, XML_PHYSICS  # noqa: E402
 
 
 def make_random_rollout(env: FetchPickAndPlace, num_envs: int, steps: int):
@@ -73,7 +73,7 @@ def measure_mjx(
         "backend": "mjx",
         "scenario": scenario,
         "xml": None if xml_path is None else str(xml_path),
-        "physics": {k: getattr(config, k) for k in PHYSICS_VARIANTS["xml"]},
+        "physics": {k: getattr(config, k) for k in XML_PHYSICS},  # its physics fields
         "num_envs": num_envs,
         "steps": steps,
         "substeps": env.n_substeps,
@@ -139,9 +139,9 @@ def main(argv=None):
             rows.append(measure_reference(args.reference_seconds, workers))
             print(rows[-1], flush=True)
     print(f"jax {jax.__version__} on {jax.devices()[0].device_kind}", flush=True)
+    physics = PHYSICS_VARIANTS[args.variant] if args.variant else {}
     for scenario in args.scenarios:
         for n in args.envs:
-            physics = PHYSICS_VARIANTS[args.variant] if args.variant else {}
             rows.append(
                 measure_mjx(scenario, n, args.steps, args.repeats, xml_path=args.xml, **physics)
             )

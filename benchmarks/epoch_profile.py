@@ -43,6 +43,7 @@ from ddpg_jax.rollout import make_rollout  # noqa: E402
 from ddpg_jax.spec import reward_bounds  # noqa: E402
 from ddpg_jax.training import init_train_state, make_train_epoch, networks_for  # noqa: E402
 from mjx_fetch import EnvConfig, FetchPickAndPlace  # noqa: E402
+from mjx_fetch.config import PHYSICS_VARIANTS  # noqa: E402
 
 
 def time_epoch(env, config, repeats: int) -> tuple[float, float]:
@@ -70,7 +71,9 @@ def time_donating_epoch(train_epoch, state, n_cycles: int, repeats: int) -> tupl
 
 # A profile written before its shape named the physics was measured on the
 # defaults of then: 0.008 s x 5 with the 12-contact cap.
-SHAPE_BEFORE_PHYSICS = {"timestep": 0.008, "max_contact_points": 12}
+SHAPE_BEFORE_PHYSICS = {
+    k: PHYSICS_VARIANTS["dt0.008x5,contacts12"][k] for k in ("timestep", "max_contact_points")
+}
 
 
 def shape(env_config: EnvConfig, config) -> dict:

@@ -34,8 +34,8 @@ def summarize(
     if not rows:
         raise ValueError("metrics.csv has no rows")
     success = [float(r["test/is_success"]) for r in rows]
-    counts = [int(r["epoch"]) not in not_counted for r in rows]
-    allowed = counts
+    counted = [int(r["epoch"]) not in not_counted for r in rows]
+    allowed = counted
     if max_collided is not None:
         if any(not r.get("test/collided") for r in rows):
             raise ValueError("--max-collided needs test/collided in every metrics.csv row")
@@ -63,11 +63,11 @@ def summarize(
             }
         )
     rates = [float(r["env_steps_per_s"]) for r in rows[1:]] or [float(rows[0]["env_steps_per_s"])]
-    counted = [s for s, ok in zip(success, counts, strict=True) if ok]
+    counted_success = [s for s, ok in zip(success, counted, strict=True) if ok]
     return {
         "epochs": len(rows),
-        "final_test_success": counted[-1] if counted else None,  # of the counted epochs
-        "best_test_success": max(counted) if counted else None,
+        "final_test_success": counted_success[-1] if counted_success else None,
+        "best_test_success": max(counted_success) if counted_success else None,
         "train_env_steps_per_s": statistics.median(rates),
         "reached": reached,
     }
