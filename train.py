@@ -253,8 +253,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--obstacle-clearance / --obstacle-block-clearance / --obstacle-ghost values "
         "(true/false for the switch; --env point: --action-cost), e.g. "
         "25:collision-penalty=3,obstacle-clearance=0.03 (repeatable; the state and the "
-        "buffer carry on, the epoch compiles again); with @TEST_SUCCESS, e.g. 25@0.8:..., "
-        "after the first epoch from EPOCH on whose test success reaches it [none]",
+        "buffer carry on, the epoch compiles again); with @TEST_SUCCESS, e.g. 8@0.8:..., "
+        "after the first epoch from EPOCH on whose test success reaches it (S2 sparse's "
+        "recipe: --curriculum 8@0.8:collision-penalty=3,obstacle-clearance=0.03) [none]",
     )
     run.add_argument(
         "--save-buffer",

@@ -16,6 +16,7 @@ import io
 import json
 import math
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -988,6 +989,23 @@ def test_a_gated_stage_waits_for_its_epochs_test_success(tmp_path):
     assert run_lib.test_success_at(tmp_path, 2) == 0.875
     assert run_lib.test_success_at(tmp_path, 3) is None
     assert run_lib.test_success_at(tmp_path / "none", 1) is None
+
+
+def test_the_s2_recipe_in_help_is_a_valid_gated_stage():
+    """--help names the measured S2 sparse recipe (RESULTS, NOTES v46); it
+    parses, builds for the README's 21 epochs, and begins only at its gate."""
+    help_text = " ".join(train_cli.build_parser().format_help().split())
+    recipe = re.search(r"S2 sparse's recipe: --curriculum (\S+)\)", help_text.replace("- ", "-"))
+    assert recipe, help_text
+    stage = train_cli.parse_stage(recipe.group(1))
+    assert stage == (8, {"collision_penalty": 3.0, "obstacle_clearance": 0.03}, 0.8)
+    spec = spec_lib.build_spec({"scenario": "s2", "epochs": 21, "curriculum": [stage]})
+    assert spec.env_config["collision_penalty"] == 1.0  # the default preset's, until the gate
+    assert spec_lib.spec_after(spec, 9, gated=True, test_success=0.79) == (spec, {})
+    began, changes = spec_lib.spec_after(spec, 9, gated=True, test_success=0.896)
+    # The spawn clearance restates the default 3 cm: the stage raises the penalty only.
+    assert changes["collision_penalty"] == (1.0, 3.0) and "obstacle_clearance" not in changes
+    assert began.env_config["obstacle_clearance"] == spec.env_config["obstacle_clearance"] == 0.03
 
 
 def test_a_ghost_obstacle_stage_makes_it_solid_with_s2s_reward_bounds(tmp_path):
