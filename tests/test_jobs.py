@@ -120,23 +120,54 @@ def test_piece_resumes_with_the_jobs_keep_checkpoints_and_not_its_other_flags(tm
 
 
 @pytest.mark.parametrize(
-    "when, run",
-    [("", "runs/s2-curriculum-fresh-s1"), ("25@0.8", "runs/s2-curriculum-gated-s1")],
+    "when, run, stage",
+    [
+        ("", "runs/s2-curriculum-gated-s1", "8@0.8"),  # the default: the measured recipe
+        ("25", "runs/s2-curriculum-fresh-s1", "25"),
+        ("25@0.8", "runs/s2-curriculum-gated-s1", "25@0.8"),
+    ],
 )
 def test_curriculum_job_stages_after_its_epoch_or_once_the_test_success_reaches_it(
-    tmp_path, when, run
+    tmp_path, when, run, stage
 ):
     fake = _echoing_python(tmp_path)
     out = tmp_path / "out"
     _helper(f"SEED=1 WHEN={when} bash benchmarks/jobs/curriculum.sh", out, fake)
     (log,) = out.glob(f"{Path(run).name}.log")
-    stage = (when or "25") + ":collision-penalty=3,obstacle-clearance=0.03"
-    assert f"train.py --run-dir {run} --scenario s2 --seed 1 --epochs 40 --curriculum {stage} " in (
+    stage += ":collision-penalty=3,obstacle-clearance=0.03"
+    assert f"train.py --run-dir {run} --scenario s2 --seed 1 --epochs 21 --curriculum {stage} " in (
         log.read_text()
     )
     _helper(f"SEED=1 WHEN={when} PHYSICS=xml bash benchmarks/jobs/curriculum.sh", out, fake)
     xml = (out / f"{Path(run).name}-xml.log").read_text()
     assert f"--run-dir {run}-xml " in xml and "--timestep none --max-contact-points none" in xml
+
+
+def test_gated_seeds_job_tabulates_the_runs_on_disk_and_the_committed_ones(tmp_path):
+    """Seed 0's run on this disk is used as it is, seed 1 comes from its committed
+    run, seed 2 has neither and is left out; one eval.py --reuse over the rest."""
+    fake = _echoing_python(tmp_path)
+    out, runs = tmp_path / "out", tmp_path / "runs"
+    (runs / "s2-curriculum-gated-s0" / "checkpoints").mkdir(parents=True)
+    done = _helper(f"RUNS={runs} EPISODES=7 bash benchmarks/jobs/gated_seeds.sh", out, fake)
+    assert done.returncode == 0, done.stdout + done.stderr
+    committed = ROOT / "benchmarks" / "trained" / "s2-curriculum-gated-2048envs-s1"
+    assert "seed 1: copied from benchmarks/trained/s2-curriculum-gated-2048envs-s1" in done.stdout
+    assert (runs / "s2-curriculum-gated-s1" / "config.json").read_text() == (
+        committed / "config.json"
+    ).read_text()
+    assert not (runs / "s2-curriculum-gated-s0" / "config.json").exists()  # not overwritten
+    assert "seed 2: no run in" in done.stdout and "left out" in done.stdout
+    log = (out / "gated-seeds-eval.log").read_text()
+    assert (
+        f"eval.py --reuse --run {runs}/s2-curriculum-gated-s0 --run {runs}/s2-curriculum-gated-s1 "
+        "--episodes 7 --chunk 25000 --compare-paper"
+    ) in log
+    assert (out / "s2-curriculum-gated-s1-eval.json").exists()  # the committed one's, copied back
+    nothing = _helper(
+        f"RUNS={tmp_path / 'none'} SEEDS=2 bash benchmarks/jobs/gated_seeds.sh", out, fake
+    )
+    assert nothing.returncode == 1 and "no seed to evaluate" in nothing.stdout
 
 
 def test_ghost_job_trains_the_ghost_until_its_gate_then_the_solid_obstacle(tmp_path):
