@@ -120,24 +120,28 @@ def test_piece_resumes_with_the_jobs_keep_checkpoints_and_not_its_other_flags(tm
 
 
 @pytest.mark.parametrize(
-    "when, run, stage",
+    "when, run, stage, epochs",
     [
-        ("", "runs/s2-curriculum-gated-s1", "8@0.8"),  # the default: the measured recipe
-        ("25", "runs/s2-curriculum-fresh-s1", "25"),
-        ("25@0.8", "runs/s2-curriculum-gated-s1", "25@0.8"),
+        ("", "runs/s2-curriculum-gated-s1", "8@0.8", 21),  # the default: the measured recipe
+        ("25", "runs/s2-curriculum-fresh-s1", "25", 40),  # v17's fixed epoch, and its 40 epochs
+        ("8@0.9", "runs/s2-curriculum-gated-s1", "8@0.9", 21),
     ],
 )
 def test_curriculum_job_stages_after_its_epoch_or_once_the_test_success_reaches_it(
-    tmp_path, when, run, stage
+    tmp_path, when, run, stage, epochs
 ):
     fake = _echoing_python(tmp_path)
     out = tmp_path / "out"
     _helper(f"SEED=1 WHEN={when} bash benchmarks/jobs/curriculum.sh", out, fake)
     (log,) = out.glob(f"{Path(run).name}.log")
     stage += ":collision-penalty=3,obstacle-clearance=0.03"
-    assert f"train.py --run-dir {run} --scenario s2 --seed 1 --epochs 21 --curriculum {stage} " in (
-        log.read_text()
+    line = (
+        f"train.py --run-dir {run} --scenario s2 --seed 1 --epochs {epochs} --curriculum {stage} "
     )
+    assert line in log.read_text()
+    # The stage begins inside the run, as train.py requires ([1, epochs)).
+    assert 1 <= int(stage.split(":")[0].split("@")[0]) < epochs
+    assert "--time-limit 450 " in log.read_text()  # a piece and its pack fit a 600 s call
     _helper(f"SEED=1 WHEN={when} PHYSICS=xml bash benchmarks/jobs/curriculum.sh", out, fake)
     xml = (out / f"{Path(run).name}-xml.log").read_text()
     assert f"--run-dir {run}-xml " in xml and "--timestep none --max-contact-points none" in xml
@@ -145,27 +149,45 @@ def test_curriculum_job_stages_after_its_epoch_or_once_the_test_success_reaches_
 
 def test_gated_seeds_job_tabulates_the_runs_on_disk_and_the_committed_ones(tmp_path):
     """Seed 0's run on this disk is used as it is, seed 1 comes from its committed
-    run, seed 2 has neither and is left out; one eval.py --reuse over the rest."""
-    fake = _echoing_python(tmp_path)
+    run, seed 9 has neither and is left out, and seed 3's empty checkpoints folder is
+    no run; one eval.py --reuse over the rest, whose exit status is the job's."""
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    # eval.py only echoes (and exits $EVAL_RC); the job's helpers run for real.
+    (fake / "python3").write_text(
+        '#!/bin/bash\ncase "$1" in eval.py) echo "python3 $*"; exit "${EVAL_RC:-0}";; esac\n'
+        f'exec {sys.executable} "$@"\n'
+    )
+    (fake / "python3").chmod(0o755)
     out, runs = tmp_path / "out", tmp_path / "runs"
-    (runs / "s2-curriculum-gated-s0" / "checkpoints").mkdir(parents=True)
-    done = _helper(f"RUNS={runs} EPISODES=7 bash benchmarks/jobs/gated_seeds.sh", out, fake)
+    committed = ROOT / "benchmarks" / "trained" / "s2-curriculum-gated-2048envs"
+    shutil.copytree(committed, runs / "s2-curriculum-gated-s0")
+    (runs / "s2-curriculum-gated-s0" / "mine").write_text("")
+    (runs / "s2-curriculum-gated-s3" / "checkpoints").mkdir(parents=True)
+    call = f"RUNS={runs} EPISODES=7 SEEDS='0 1 9 3' bash benchmarks/jobs/gated_seeds.sh"
+    done = _helper(call, out, fake)
     assert done.returncode == 0, done.stdout + done.stderr
-    committed = ROOT / "benchmarks" / "trained" / "s2-curriculum-gated-2048envs-s1"
-    assert "seed 1: copied from benchmarks/trained/s2-curriculum-gated-2048envs-s1" in done.stdout
+    assert f"seed 1: copied from {committed.relative_to(ROOT)}-s1" in done.stdout
     assert (runs / "s2-curriculum-gated-s1" / "config.json").read_text() == (
-        committed / "config.json"
+        Path(f"{committed}-s1") / "config.json"
     ).read_text()
-    assert not (runs / "s2-curriculum-gated-s0" / "config.json").exists()  # not overwritten
-    assert "seed 2: no run in" in done.stdout and "left out" in done.stdout
+    assert (runs / "s2-curriculum-gated-s0" / "mine").exists()  # not replaced
+    # Each seed's epoch, and whether its run has all its epochs (seed 1: 20 of 35).
+    assert f"seed 0: {runs}/s2-curriculum-gated-s0 at epoch 21 (not all its epochs)" in done.stdout
+    assert f"seed 1: {runs}/s2-curriculum-gated-s1 at epoch 20 (not all its epochs)" in done.stdout
+    assert "seed 9: no checkpoint in" in done.stdout and "seed 3: no checkpoint in" in done.stdout
     log = (out / "gated-seeds-eval.log").read_text()
     assert (
         f"eval.py --reuse --run {runs}/s2-curriculum-gated-s0 --run {runs}/s2-curriculum-gated-s1 "
         "--episodes 7 --chunk 25000 --compare-paper"
     ) in log
     assert (out / "s2-curriculum-gated-s1-eval.json").exists()  # the committed one's, copied back
+    failed = _helper(
+        f"EVAL_RC=3 RUNS={runs} SEEDS=0 bash benchmarks/jobs/gated_seeds.sh", out, fake
+    )
+    assert failed.returncode == 3
     nothing = _helper(
-        f"RUNS={tmp_path / 'none'} SEEDS=2 bash benchmarks/jobs/gated_seeds.sh", out, fake
+        f"RUNS={tmp_path / 'none'} SEEDS=9 bash benchmarks/jobs/gated_seeds.sh", out, fake
     )
     assert nothing.returncode == 1 and "no seed to evaluate" in nothing.stdout
 
