@@ -182,6 +182,12 @@ def test_gated_seeds_job_tabulates_the_runs_on_disk_and_the_committed_ones(tmp_p
         "--episodes 7 --chunk 25000 --compare-paper"
     ) in log
     assert (out / "s2-curriculum-gated-s1-eval.json").exists()  # the committed one's, copied back
+    # A folder without a checkpoint is not replaced by the committed run.
+    broken = tmp_path / "broken" / "s2-curriculum-gated-s1"
+    (broken / "checkpoints").mkdir(parents=True)
+    kept = _helper(f"RUNS={broken.parent} SEEDS=1 bash benchmarks/jobs/gated_seeds.sh", out, fake)
+    assert kept.returncode == 1 and "holds no checkpoint; move it away" in kept.stdout
+    assert list(broken.iterdir()) == [broken / "checkpoints"]
     failed = _helper(
         f"EVAL_RC=3 RUNS={runs} SEEDS=0 bash benchmarks/jobs/gated_seeds.sh", out, fake
     )

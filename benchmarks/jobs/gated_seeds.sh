@@ -1,7 +1,7 @@
 # v47 (NOTES): S2 sparse's headline row over seeds 0-2, the gated curriculum
 # (curriculum.sh's defaults), each seed on $EPISODES episodes and one eval.py --reuse
 # table with their mean ± sd. A seed whose run is not on this disk (no kept checkpoint in
-# $RUNS/s2-curriculum-gated-sS) is copied from its committed run
+# $RUNS/s2-curriculum-gated-sS, and no such folder) is copied from its committed run
 # (benchmarks/trained/s2-curriculum-gated-2048envs, -s1, ...) when there is one; a seed
 # with neither is left out, and the job says so. Each seed's run is evaluated at its last
 # checkpoint, and the job prints that epoch and whether the run has all its epochs: the
@@ -43,7 +43,11 @@ while read -r s where epoch all from; do
       echo "seed $s: no checkpoint in $R and none committed in $from: left out"
       continue ;;
     committed)
-      mkdir -p "$RUNS" && rm -rf "$R" && cp -r "$from" "$R" && echo "seed $s: copied from $from" ;;
+      if [ -e "$R" ]; then  # never replace what is there, even a run without a checkpoint
+        echo "seed $s: $R holds no checkpoint; move it away to use $from: left out"
+        continue
+      fi
+      mkdir -p "$RUNS" && cp -r "$from" "$R" && echo "seed $s: copied from $from" ;;
   esac
   [ "$all" = 1 ] && how="all its epochs" || how="not all its epochs"
   echo "seed $s: $R at epoch $epoch ($how)"
