@@ -45,12 +45,22 @@ def test_each_job_script_parses(script):
     assert done.returncode == 0, done.stderr
 
 
-def _echoing_python(tmp_path: Path, prefix: str = "") -> Path:
+def _echoing_python(tmp_path: Path, prefix: str = "", only: str | None = None) -> Path:
     """A folder whose ``python3`` prints its command line (after ``prefix``, expanded
-    by bash) instead of running it: what a job would run, without running it."""
+    by bash) instead of running it: what a job would run, without running it. With
+    ``only`` (a script name), just that script is echoed, exiting ``$FAKE_RC`` (0 by
+    default), and every other python3 command runs for real (the jobs' helpers)."""
     fake = tmp_path / "bin"
     fake.mkdir()
-    (fake / "python3").write_text(f'#!/bin/bash\necho "{prefix}python3 $*"\n')
+    echo = f'echo "{prefix}python3 $*"'
+    if only is None:
+        script = f"#!/bin/bash\n{echo}\n"
+    else:
+        script = (
+            f'#!/bin/bash\ncase "$1" in {only}) {echo}; exit "${{FAKE_RC:-0}}";; esac\n'
+            f'exec {sys.executable} "$@"\n'
+        )
+    (fake / "python3").write_text(script)
     (fake / "python3").chmod(0o755)
     return fake
 
@@ -151,14 +161,7 @@ def test_gated_seeds_job_tabulates_the_runs_on_disk_and_the_committed_ones(tmp_p
     """Seed 0's run on this disk is used as it is, seed 1 comes from its committed
     run, seed 9 has neither and is left out, and seed 3's empty checkpoints folder is
     no run; one eval.py --reuse over the rest, whose exit status is the job's."""
-    fake = tmp_path / "bin"
-    fake.mkdir()
-    # eval.py only echoes (and exits $EVAL_RC); the job's helpers run for real.
-    (fake / "python3").write_text(
-        '#!/bin/bash\ncase "$1" in eval.py) echo "python3 $*"; exit "${EVAL_RC:-0}";; esac\n'
-        f'exec {sys.executable} "$@"\n'
-    )
-    (fake / "python3").chmod(0o755)
+    fake = _echoing_python(tmp_path, only="eval.py")  # the job's scan runs for real
     out, runs = tmp_path / "out", tmp_path / "runs"
     committed = ROOT / "benchmarks" / "trained" / "s2-curriculum-gated-2048envs"
     shutil.copytree(committed, runs / "s2-curriculum-gated-s0")
@@ -189,7 +192,7 @@ def test_gated_seeds_job_tabulates_the_runs_on_disk_and_the_committed_ones(tmp_p
     assert kept.returncode == 1 and "holds no checkpoint; move it away" in kept.stdout
     assert list(broken.iterdir()) == [broken / "checkpoints"]
     failed = _helper(
-        f"EVAL_RC=3 RUNS={runs} SEEDS=0 bash benchmarks/jobs/gated_seeds.sh", out, fake
+        f"FAKE_RC=3 RUNS={runs} SEEDS=0 bash benchmarks/jobs/gated_seeds.sh", out, fake
     )
     assert failed.returncode == 3
     nothing = _helper(
