@@ -236,6 +236,30 @@ def test_physics_lift_job_runs_its_cases_side_by_side_on_a_share_of_the_card(tmp
     )
 
 
+def test_paper_preset_job_runs_the_cases_it_is_given_side_by_side(tmp_path):
+    fake = _echoing_python(tmp_path, prefix="$XLA_PYTHON_CLIENT_MEM_FRACTION ", only="train.py")
+    out = tmp_path / "out"
+    done = _helper(
+        'CASES="s2-sparse s1-dense s2-dense" bash benchmarks/jobs/paper_preset.sh', out, fake
+    )
+    with tarfile.open(out / "paper-preset-logs.tar.gz") as tar:
+        logs = {
+            Path(m.name).stem: tar.extractfile(m).read().decode()
+            for m in tar.getmembers()
+            if m.isfile()
+        }
+    assert sorted(logs) == ["paper-s1-dense", "paper-s2-dense", "paper-s2-sparse"], done.stdout
+    for case, text in logs.items():
+        scenario, reward = case.removeprefix("paper-").split("-")
+        assert text.startswith(
+            f"0.30 python3 train.py --run-dir runs/{case} --scenario {scenario} --reward {reward} "
+            "--preset paper --num-envs 250 --n-cycles 10 --keep-checkpoints 1 --time-limit 420 "
+        ), text
+    assert "paper-s1-sparse" not in done.stdout  # not asked for
+    bad = _helper('CASES="s1-sparse s3-dense" bash benchmarks/jobs/paper_preset.sh', out, fake)
+    assert bad.returncode == 2 and "unknown case s3-dense" in bad.stdout
+
+
 def test_physics_lift_job_s2_runs_the_real_task_on_the_scene_physics_for_two_seeds(tmp_path):
     fake = _echoing_python(tmp_path)
     out = tmp_path / "out"
