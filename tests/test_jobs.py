@@ -238,9 +238,11 @@ def test_physics_lift_job_runs_its_cases_side_by_side_on_a_share_of_the_card(tmp
 
 def test_paper_preset_job_runs_the_cases_it_is_given_side_by_side(tmp_path):
     fake = _echoing_python(tmp_path, prefix="$XLA_PYTHON_CLIENT_MEM_FRACTION ", only="train.py")
-    out = tmp_path / "out"
+    out, runs = tmp_path / "out", tmp_path / "runs"  # not the repository's runs/
     done = _helper(
-        'CASES="s2-sparse s1-dense s2-dense" bash benchmarks/jobs/paper_preset.sh', out, fake
+        f'RUNS={runs} CASES="s2-sparse s1-dense s2-dense" bash benchmarks/jobs/paper_preset.sh',
+        out,
+        fake,
     )
     with tarfile.open(out / "paper-preset-logs.tar.gz") as tar:
         logs = {
@@ -252,11 +254,13 @@ def test_paper_preset_job_runs_the_cases_it_is_given_side_by_side(tmp_path):
     for case, text in logs.items():
         scenario, reward = case.removeprefix("paper-").split("-")
         assert text.startswith(
-            f"0.30 python3 train.py --run-dir runs/{case} --scenario {scenario} --reward {reward} "
+            f"0.30 python3 train.py --run-dir {runs}/{case} --scenario {scenario} --reward {reward} "
             "--preset paper --num-envs 250 --n-cycles 10 --keep-checkpoints 1 --time-limit 420 "
         ), text
     assert "paper-s1-sparse" not in done.stdout  # not asked for
-    bad = _helper('CASES="s1-sparse s3-dense" bash benchmarks/jobs/paper_preset.sh', out, fake)
+    bad = _helper(
+        f'RUNS={runs} CASES="s1-sparse s3-dense" bash benchmarks/jobs/paper_preset.sh', out, fake
+    )
     assert bad.returncode == 2 and "unknown case s3-dense" in bad.stdout
 
 

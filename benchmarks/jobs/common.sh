@@ -16,6 +16,12 @@ if [ "${PHYSICS:-default}" = xml ]; then
   PHYS_SUFFIX=-xml
 fi
 
+# card_share N: the XLA_PYTHON_CLIENT_MEM_FRACTION of each of N processes sharing the card
+# (0.9 of its memory among them).
+card_share() {
+  awk "BEGIN { printf \"%.2f\", 0.9 / $1 }"
+}
+
 # piece RUN_DIR LOG SECONDS ARGS...: train RUN_DIR for SECONDS (compile included):
 # a fresh run with ARGS, or a --resume of it when it already has a checkpoint.
 # The buffer is stored at the stop, so a later piece on the same disk resumes exactly.

@@ -7,8 +7,10 @@
 #   CASES="s2-sparse s1-dense s2-dense" TL=420 bash benchmarks/jobs/paper_preset.sh
 # (s1-sparse, the fourth case, trained on the CPU: benchmarks/trained/paper-s1-sparse-250envs-default.)
 # A call whose pieces finish runs their evaluations after TL: leave ~120 s for them.
+# RUNS: the folder of the runs [runs].
 source benchmarks/jobs/common.sh
 TL=${TL:-420}
+RUNS=${RUNS:-runs}
 read -r -a CASES <<<"${CASES:-s1-sparse s1-dense s2-sparse s2-dense}"
 for c in "${CASES[@]}"; do
   case $c in
@@ -16,22 +18,22 @@ for c in "${CASES[@]}"; do
     *) echo "unknown case $c (one of s1-sparse s1-dense s2-sparse s2-dense)"; exit 2 ;;
   esac
 done
-FRACTION=$(awk "BEGIN { printf \"%.2f\", 0.9 / ${#CASES[@]} }")
+FRACTION=$(card_share ${#CASES[@]})
 for c in "${CASES[@]}"; do
-  XLA_PYTHON_CLIENT_MEM_FRACTION=$FRACTION piece "runs/paper-$c" "paper-$c" "$TL" \
+  XLA_PYTHON_CLIENT_MEM_FRACTION=$FRACTION piece "$RUNS/paper-$c" "paper-$c" "$TL" \
     --scenario "${c%-*}" --reward "${c#*-}" --preset paper --num-envs 250 --n-cycles 10 \
     --keep-checkpoints 1 >/dev/null &
 done
 wait
 for c in "${CASES[@]}"; do
-  echo "== runs/paper-$c"; grep -E "^epoch|^done|time limit" "$OUT/paper-$c.log" | tail -n 3 | cut -c1-110
-  if finished "runs/paper-$c"; then
-    XLA_PYTHON_CLIENT_MEM_FRACTION=$FRACTION evaluate "runs/paper-$c" "paper-$c-eval" >/dev/null &
+  echo "== $RUNS/paper-$c"; grep -E "^epoch|^done|time limit" "$OUT/paper-$c.log" | tail -n 3 | cut -c1-110
+  if finished "$RUNS/paper-$c"; then
+    XLA_PYTHON_CLIENT_MEM_FRACTION=$FRACTION evaluate "$RUNS/paper-$c" "paper-$c-eval" >/dev/null &
   fi
 done
 wait
 for c in "${CASES[@]}"; do
   [ -f "$OUT/paper-$c-eval.log" ] && grep -E "^\| paper-$c " "$OUT/paper-$c-eval.log"
-  pack "runs/paper-$c"
+  pack "$RUNS/paper-$c"
 done
 bundle_logs paper-preset-logs

@@ -22,7 +22,7 @@ if [ "${S2:-0}" = 1 ]; then
     [s2-c1-xml-physics-s1]="--scenario s2 --seed 1 ${XML_PHYSICS[*]}"
   )
 fi
-FRACTION=$(awk "BEGIN { printf \"%.2f\", 0.9 / ${#CASES[@]} }")
+FRACTION=$(card_share ${#CASES[@]})
 for name in "${!CASES[@]}"; do
   # shellcheck disable=SC2086
   XLA_PYTHON_CLIENT_MEM_FRACTION=$FRACTION piece "runs/$name" "$name" "$TL" ${CASES[$name]} \
