@@ -555,6 +555,45 @@ def test_seeds_of_one_gated_curriculum_share_a_digest_whichever_stages_they_bega
     assert evaluation.config_digest(later) != evaluation.config_digest(spec)
 
 
+@pytest.mark.parametrize(
+    "recipe, readme_row",
+    [
+        (
+            "s2-curriculum-gated-2048envs",
+            "**97.65 ± 0.94** (96.57-98.20) | 1.63 ± 0.23 | **0.72 ± 0.72**",
+        ),
+        ("s1-sparse-2048envs-default", None),
+    ],
+)
+def test_the_committed_seeds_of_a_recipe_are_one_configuration_and_give_the_readme_row(
+    recipe, readme_row
+):
+    """The mean ± sd rows rest on committed runs whose seeds 0-2 differ in nothing
+    but the seed (one config digest, the one each eval.json was written under), each
+    evaluated on 10^5 episodes of its last checkpoint; the README's row is their
+    mean ± sd."""
+    runs = [ROOT / "benchmarks" / "trained" / (recipe + s) for s in ("", "-s1", "-s2")]
+    digests, percents = set(), {"success": [], "failed_to_reach": [], "collision": []}
+    for seed, run_dir in enumerate(runs):
+        spec = spec_lib.RunSpec.from_dict(json.loads((run_dir / "config.json").read_text())["spec"])
+        stored = json.loads((run_dir / "eval.json").read_text())
+        assert spec.seed == stored["train_seed"] == seed
+        assert stored["config_digest"] == evaluation.config_digest(spec)
+        assert stored["episodes"] == 100_000
+        assert stored["checkpoint_epoch"] == max(
+            int(p.name) for p in (run_dir / "checkpoints").iterdir()
+        )
+        digests.add(stored["config_digest"])
+        for key, values in percents.items():
+            if stored[key] is not None:
+                values.append(stored[key]["percent"])
+    assert len(digests) == 1
+    if readme_row is not None:
+        cells = [f"{np.mean(v):.2f} ± {np.std(v, ddof=1):.2f}" for v in percents.values() if v]
+        assert all(cell in readme_row for cell in cells), cells
+        assert readme_row in (ROOT / "README.md").read_text()
+
+
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="reads /proc")
 def test_ctrl_c_ends_eval_at_once(run_dir):
     """eval.py leaves SIGINT to the OS: Python's KeyboardInterrupt would wait for
