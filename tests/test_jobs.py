@@ -167,7 +167,7 @@ def test_gated_seeds_job_tabulates_the_runs_on_disk_and_the_committed_ones(tmp_p
     shutil.copytree(committed, runs / "s2-curriculum-gated-s0")
     (runs / "s2-curriculum-gated-s0" / "mine").write_text("")
     (runs / "s2-curriculum-gated-s3" / "checkpoints").mkdir(parents=True)
-    call = f"RUNS={runs} EPISODES=7 SEEDS='0 1 9 3' bash benchmarks/jobs/gated_seeds.sh"
+    call = f"RUNS={runs} EPISODES=7 SEEDS='0 1 9 3' bash benchmarks/jobs/seeds_row.sh"
     done = _helper(call, out, fake)
     assert done.returncode == 0, done.stdout + done.stderr
     assert f"seed 1: copied from {committed.relative_to(ROOT)}-s1" in done.stdout
@@ -188,17 +188,57 @@ def test_gated_seeds_job_tabulates_the_runs_on_disk_and_the_committed_ones(tmp_p
     # A folder without a checkpoint is not replaced by the committed run.
     broken = tmp_path / "broken" / "s2-curriculum-gated-s1"
     (broken / "checkpoints").mkdir(parents=True)
-    kept = _helper(f"RUNS={broken.parent} SEEDS=1 bash benchmarks/jobs/gated_seeds.sh", out, fake)
+    kept = _helper(f"RUNS={broken.parent} SEEDS=1 bash benchmarks/jobs/seeds_row.sh", out, fake)
     assert kept.returncode == 1 and "holds no checkpoint; move it away" in kept.stdout
     assert list(broken.iterdir()) == [broken / "checkpoints"]
-    failed = _helper(
-        f"FAKE_RC=3 RUNS={runs} SEEDS=0 bash benchmarks/jobs/gated_seeds.sh", out, fake
-    )
+    failed = _helper(f"FAKE_RC=3 RUNS={runs} SEEDS=0 bash benchmarks/jobs/seeds_row.sh", out, fake)
     assert failed.returncode == 3
     nothing = _helper(
-        f"RUNS={tmp_path / 'none'} SEEDS=9 bash benchmarks/jobs/gated_seeds.sh", out, fake
+        f"RUNS={tmp_path / 'none'} SEEDS=9 bash benchmarks/jobs/seeds_row.sh", out, fake
     )
     assert nothing.returncode == 1 and "no seed to evaluate" in nothing.stdout
+    # The old name, which RESULTS.md's earlier commands use, is the same job.
+    (out / "gated-seeds-eval.log").unlink()
+    again = _helper(
+        f"RUNS={runs} EPISODES=7 SEEDS=0 bash benchmarks/jobs/gated_seeds.sh", out, fake
+    )
+    assert (
+        again.returncode == 0
+        and f"seed 0: {runs}/s2-curriculum-gated-s0 at epoch 21" in again.stdout
+    )
+    assert "eval.py --reuse --run" in (out / "gated-seeds-eval.log").read_text()
+
+
+def test_seeds_row_job_takes_the_s1_recipe_and_refuses_an_unknown_one(tmp_path):
+    """RECIPE=s1 gathers the S1 default-physics runs (s1_default.sh's folders, else the
+    committed -s1, -s2 ...): seed 0's committed run trained 7 epochs of 7, seed 1's 10."""
+    fake = _echoing_python(tmp_path, only="eval.py")
+    out, runs = tmp_path / "out", tmp_path / "runs"
+    call = f"RECIPE=s1 RUNS={runs} EPISODES=7 bash benchmarks/jobs/seeds_row.sh"
+    done = _helper(call, out, fake)
+    assert done.returncode == 0, done.stdout + done.stderr
+    for seed, epoch in ((0, 7), (1, 10), (2, 10)):
+        assert f"seed {seed}: {runs}/s1-default-s{seed} at epoch {epoch} (all its epochs)" in (
+            done.stdout
+        )
+    committed = "benchmarks/trained/s1-sparse-2048envs-default"
+    assert f"seed 0: copied from {committed}\n" in done.stdout + "\n"
+    assert f"seed 2: copied from {committed}-s2" in done.stdout
+    assert f"--run {runs}/s1-default-s2 --episodes 7" in (out / "s1-seeds-eval.log").read_text()
+    assert (out / "s1-default-s1-eval.json").exists()
+    wrong = _helper(f"RECIPE=s3 RUNS={runs} bash benchmarks/jobs/seeds_row.sh", out, fake)
+    assert wrong.returncode == 2 and "unknown RECIPE 's3' (s2-gated or s1)" in wrong.stderr
+
+
+def test_s1_default_job_trains_ten_epochs_of_the_default_in_pieces(tmp_path):
+    fake = _echoing_python(tmp_path)
+    out = tmp_path / "out"
+    _helper("SEED=2 bash benchmarks/jobs/s1_default.sh", out, fake)
+    log = (out / "s1-default-s2.log").read_text()
+    assert (
+        "train.py --run-dir runs/s1-default-s2 --scenario s1 --seed 2 --epochs 10 "
+        "--keep-checkpoints 1 --time-limit 450 --save-buffer-at-stop"
+    ) in log
 
 
 def test_ghost_job_trains_the_ghost_until_its_gate_then_the_solid_obstacle(tmp_path):

@@ -8,7 +8,7 @@
 # EPOCHS=21. WHEN=25 stages it after epoch 25 whatever the test says, EPOCHS=40 then
 # (v17's protocol, on 0.008 s x 5; run dir ...-fresh-sSEED). The default physics:
 # 0.005 s x 8 with the 12-contact cap (since NOTES v43). PHYSICS=xml lifts the cap (the
-# scene file as written; run dir ...-xml). gated_seeds.sh tabulates the gated seeds.
+# scene file as written; run dir ...-xml). seeds_row.sh tabulates the gated seeds.
 source benchmarks/jobs/common.sh
 SEED=${SEED:-0}
 TL=${TL:-450}
