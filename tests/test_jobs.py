@@ -65,6 +65,15 @@ def _echoing_python(tmp_path: Path, prefix: str = "", only: str | None = None) -
     return fake
 
 
+def _job_logs(tmp_path: Path, *calls: str) -> dict[str, str]:
+    """Each job call with the echoing python (what it would run, nothing run); the
+    logs it left under $OUT, by name without .log."""
+    fake, out = _echoing_python(tmp_path), tmp_path / "out"
+    for call in calls:
+        _helper(call, out, fake)
+    return {p.stem: p.read_text() for p in out.glob("*.log")}
+
+
 def test_finished_reads_the_runs_epochs_from_its_config_and_checkpoint(tmp_path):
     run = tmp_path / "run"
     shutil.copytree(TRAINED, run)
@@ -231,10 +240,7 @@ def test_seeds_row_job_takes_the_s1_recipe_and_refuses_an_unknown_one(tmp_path):
 
 
 def test_s1_default_job_trains_ten_epochs_of_the_default_in_pieces(tmp_path):
-    fake = _echoing_python(tmp_path)
-    out = tmp_path / "out"
-    _helper("SEED=2 bash benchmarks/jobs/s1_default.sh", out, fake)
-    log = (out / "s1-default-s2.log").read_text()
+    log = _job_logs(tmp_path, "SEED=2 bash benchmarks/jobs/s1_default.sh")["s1-default-s2"]
     assert (
         "train.py --run-dir runs/s1-default-s2 --scenario s1 --seed 2 --epochs 10 "
         "--keep-checkpoints 1 --time-limit 450 --save-buffer-at-stop"
@@ -242,17 +248,17 @@ def test_s1_default_job_trains_ten_epochs_of_the_default_in_pieces(tmp_path):
 
 
 def test_ghost_job_trains_the_ghost_until_its_gate_then_the_solid_obstacle(tmp_path):
-    fake = _echoing_python(tmp_path)
-    out = tmp_path / "out"
-    _helper("SEED=2 bash benchmarks/jobs/ghost.sh", out, fake)
-    log = (out / "s2-ghost-s2.log").read_text()
+    logs = _job_logs(
+        tmp_path,
+        "SEED=2 bash benchmarks/jobs/ghost.sh",
+        "SEED=2 PHYSICS=xml bash benchmarks/jobs/ghost.sh",
+    )
+    log, xml = logs["s2-ghost-s2"], logs["s2-ghost-s2-xml"]
     assert (
         "train.py --run-dir runs/s2-ghost-s2 --scenario s2 --seed 2 --epochs 25 --obstacle-ghost "
         "--curriculum 3@0.9:obstacle-ghost=false,collision-penalty=3 --keep-checkpoints 1 "
         "--time-limit"
     ) in log
-    _helper("SEED=2 PHYSICS=xml bash benchmarks/jobs/ghost.sh", out, fake)
-    xml = (out / "s2-ghost-s2-xml.log").read_text()
     assert "--run-dir runs/s2-ghost-s2-xml " in xml
     assert "--keep-checkpoints 1 --timestep none --max-contact-points none --time-limit" in xml
 
@@ -305,10 +311,7 @@ def test_paper_preset_job_runs_the_cases_it_is_given_side_by_side(tmp_path):
 
 
 def test_physics_lift_job_s2_runs_the_real_task_on_the_scene_physics_for_two_seeds(tmp_path):
-    fake = _echoing_python(tmp_path)
-    out = tmp_path / "out"
-    _helper("S2=1 bash benchmarks/jobs/physics_lift.sh", out, fake)
-    logs = {p.stem: p.read_text() for p in out.glob("*.log")}
+    logs = _job_logs(tmp_path, "S2=1 bash benchmarks/jobs/physics_lift.sh")
     assert sorted(logs) == ["s2-c1-xml-physics-s0", "s2-c1-xml-physics-s1"]
     for seed in (0, 1):
         assert (
