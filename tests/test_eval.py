@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from ddpg_jax import evaluation, resources, trained
+from ddpg_jax import run as run_lib
 from ddpg_jax import spec as spec_lib
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -580,9 +581,7 @@ def test_the_committed_seeds_of_a_recipe_are_one_configuration_and_give_the_read
         assert spec.seed == stored["train_seed"] == seed
         assert stored["config_digest"] == evaluation.config_digest(spec)
         assert stored["episodes"] == 100_000
-        assert stored["checkpoint_epoch"] == max(
-            int(p.name) for p in (run_dir / "checkpoints").iterdir()
-        )
+        assert stored["checkpoint_epoch"] == run_lib.checkpoint_epoch(run_dir)
         digests.add(stored["config_digest"])
         for key, values in percents.items():
             if stored[key] is not None:
