@@ -563,7 +563,7 @@ def test_seeds_of_one_gated_curriculum_share_a_digest_whichever_stages_they_bega
             "s2-curriculum-gated-2048envs",
             "**97.65 ± 0.94** (96.57-98.20) | 1.63 ± 0.23 | **0.72 ± 0.72**",
         ),
-        ("s1-sparse-2048envs-default", None),
+        ("s1-sparse-2048envs-default", "**99.62 ± 0.15** (99.45-99.73) | 0.38 ± 0.15 | n/a"),
     ],
 )
 def test_the_committed_seeds_of_a_recipe_are_one_configuration_and_give_the_readme_row(
@@ -587,10 +587,9 @@ def test_the_committed_seeds_of_a_recipe_are_one_configuration_and_give_the_read
             if stored[key] is not None:
                 values.append(stored[key]["percent"])
     assert len(digests) == 1
-    if readme_row is not None:
-        cells = [f"{np.mean(v):.2f} ± {np.std(v, ddof=1):.2f}" for v in percents.values() if v]
-        assert all(cell in readme_row for cell in cells), cells
-        assert readme_row in (ROOT / "README.md").read_text()
+    cells = [f"{np.mean(v):.2f} ± {np.std(v, ddof=1):.2f}" for v in percents.values() if v]
+    assert all(cell in readme_row for cell in cells), cells
+    assert readme_row in (ROOT / "README.md").read_text()
 
 
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="reads /proc")

@@ -220,13 +220,13 @@ def test_gated_seeds_job_tabulates_the_runs_on_disk_and_the_committed_ones(tmp_p
 
 def test_seeds_row_job_takes_the_s1_recipe_and_refuses_an_unknown_one(tmp_path):
     """RECIPE=s1 gathers the S1 default-physics runs (s1_default.sh's folders, else the
-    committed -s1, -s2 ...): seed 0's committed run trained 7 epochs of 7, seed 1's 10."""
+    committed -s1, -s2 ...): each committed seed trained its 10 epochs."""
     fake = _echoing_python(tmp_path, only="eval.py")
     out, runs = tmp_path / "out", tmp_path / "runs"
     call = f"RECIPE=s1 RUNS={runs} EPISODES=7 bash benchmarks/jobs/seeds_row.sh"
     done = _helper(call, out, fake)
     assert done.returncode == 0, done.stdout + done.stderr
-    for seed, epoch in ((0, 7), (1, 10), (2, 10)):
+    for seed, epoch in ((0, 10), (1, 10), (2, 10)):
         assert f"seed {seed}: {runs}/s1-default-s{seed} at epoch {epoch} (all its epochs)" in (
             done.stdout
         )
