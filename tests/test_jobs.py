@@ -242,9 +242,29 @@ def test_seeds_row_job_takes_the_s1_recipe_and_refuses_an_unknown_one(tmp_path):
 def test_s1_default_job_trains_ten_epochs_of_the_default_in_pieces(tmp_path):
     log = _job_logs(tmp_path, "SEED=2 bash benchmarks/jobs/s1_default.sh")["s1-default-s2"]
     assert (
-        "train.py --run-dir runs/s1-default-s2 --scenario s1 --seed 2 --epochs 10 "
+        "train.py --run-dir runs/s1-default-s2 --scenario s1 --reward sparse --seed 2 --epochs 10 "
         "--keep-checkpoints 1 --time-limit 450 --save-buffer-at-stop"
     ) in log
+
+
+def test_default_preset_job_trains_the_dense_rows_and_refuses_an_unknown_case(tmp_path):
+    logs = _job_logs(
+        tmp_path,
+        "SCENARIO=s2 REWARD=dense TL=300 bash benchmarks/jobs/default_preset.sh",
+        "SCENARIO=s1 REWARD=dense SEED=1 EPOCHS=20 bash benchmarks/jobs/default_preset.sh",
+    )
+    assert (
+        "train.py --run-dir runs/s2-dense-default-s0 --scenario s2 --reward dense --seed 0 "
+        "--epochs 15 --keep-checkpoints 1 --time-limit 300 --save-buffer-at-stop"
+    ) in logs["s2-dense-default-s0"]
+    assert "--scenario s1 --reward dense --seed 1 --epochs 20 " in logs["s1-dense-default-s1"]
+    for bad, message in (
+        ("SCENARIO=s3", "unknown SCENARIO 's3' (s1 or s2)"),
+        ("REWARD=shaped", "unknown REWARD 'shaped' (sparse or dense)"),
+    ):
+        done = _helper(f"{bad} bash benchmarks/jobs/default_preset.sh", tmp_path / "bad")
+        assert done.returncode == 2 and message in done.stderr, done.stderr
+        assert not (tmp_path / "bad").exists() or not list((tmp_path / "bad").glob("*.log"))
 
 
 def test_ghost_job_trains_the_ghost_until_its_gate_then_the_solid_obstacle(tmp_path):

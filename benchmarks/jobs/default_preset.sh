@@ -1,0 +1,25 @@
+# One run of the default preset and physics: SCENARIO (s1, s2) with REWARD (sparse, dense),
+# EPOCHS epochs, seed SEED, in pieces of TL seconds (a second call on the same warm machine
+# resumes with the buffer), evaluated on $EPISODES episodes once the run has its EPOCHS, and
+# packed. The run folder is RUN [runs/SCENARIO-REWARD-default-sSEED].
+#   SCENARIO=s1 REWARD=dense bash benchmarks/jobs/default_preset.sh   (Table I's dense rows)
+# s1_default.sh is this job for S1 sparse, 10 epochs.
+source benchmarks/jobs/common.sh
+SCENARIO=${SCENARIO:-s1}
+REWARD=${REWARD:-sparse}
+SEED=${SEED:-0}
+TL=${TL:-450}
+EPOCHS=${EPOCHS:-15}
+case $SCENARIO in
+  s1 | s2) ;;
+  *) echo "unknown SCENARIO '$SCENARIO' (s1 or s2)" >&2; exit 2 ;;
+esac
+case $REWARD in
+  sparse | dense) ;;
+  *) echo "unknown REWARD '$REWARD' (sparse or dense)" >&2; exit 2 ;;
+esac
+R=${RUN:-runs/$SCENARIO-$REWARD-default-s$SEED}
+piece "$R" "$(basename "$R")" "$TL" --scenario "$SCENARIO" --reward "$REWARD" --seed "$SEED" \
+  --epochs "$EPOCHS" --keep-checkpoints 1
+finished "$R" && evaluate "$R" "$(basename "$R")-eval"
+pack "$R"
