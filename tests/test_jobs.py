@@ -264,7 +264,7 @@ def test_default_preset_job_trains_the_dense_rows_and_refuses_an_unknown_case(tm
     ):
         done = _helper(f"{bad} bash benchmarks/jobs/default_preset.sh", tmp_path / "bad")
         assert done.returncode == 2 and message in done.stderr, done.stderr
-        assert not (tmp_path / "bad").exists() or not list((tmp_path / "bad").glob("*.log"))
+        assert not list((tmp_path / "bad").glob("*.log"))  # refused before any run
 
 
 def test_ghost_job_trains_the_ghost_until_its_gate_then_the_solid_obstacle(tmp_path):

@@ -12,8 +12,8 @@
 # job prints that epoch and whether the run has all its epochs (the committed S2 seed 1
 # stopped at epoch 20 of a 35-epoch spec after a resume with an empty buffer: RESULTS).
 # Each eval.json that already holds its last checkpoint on as many episodes is reused.
-# Train a seed first with
-# SEED=S bash benchmarks/jobs/curriculum.sh (s2-gated) or s1_default.sh (s1).
+# Train a seed first with SEED=S bash benchmarks/jobs/curriculum.sh (s2-gated) or
+# s1_default.sh (s1).
 #   RECIPE=s1 bash benchmarks/jobs/seeds_row.sh   (RUNS=folder of the runs [runs])
 source benchmarks/jobs/common.sh
 RUNS=${RUNS:-runs}
