@@ -9,9 +9,9 @@
 
 Evaluation loads each run's last checkpoint (or --epoch's; read-only), rebuilds
 the env from its config.json and runs the deterministic policy on --episodes
-fresh episodes, --chunk at a time (one compiled vmapped unroll per chunk; the
-chunk bounds device memory and changes no episode's key, though XLA may round
-a batch of another size in the last bit). It prints one Table I
+fresh episodes, at most --chunk at a time (one compiled vmapped unroll per
+chunk, the chunks of equal size; the chunk bounds device memory and changes no
+episode's key, though XLA may round a batch of another size in the last bit). It prints one Table I
 row per run (success, failed to reach, collision with 95% Wilson intervals,
 mean final distance, episodes/s) and writes eval.json and eval.md into each
 run directory. Runs that differ only in their training seed get one more
@@ -80,8 +80,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--seed", type=parse_int, default=0,
                         help="seed of the evaluation episodes (default: %(default)s)")  # fmt: skip
     parser.add_argument("--chunk", type=parse_int, default=evaluation.DEFAULT_CHUNK,
-                        help="episodes per compiled unroll; bounds device memory "
-                        "(default: %(default)s)")  # fmt: skip
+                        help="most episodes per compiled unroll, the episodes split into "
+                        "equal chunks; bounds device memory (default: %(default)s)")  # fmt: skip
     parser.add_argument("--reuse", action="store_true",
                         help="take a run's eval.json instead of evaluating when it holds the same "
                         "checkpoint, episodes and seed (e.g. to tabulate seeds evaluated apart)")  # fmt: skip
@@ -149,6 +149,27 @@ def check_cpu_cost(args, episodes: int) -> None:
     if runs and resources.estimate_cpu_eval_seconds(runs, cost_steps) > run_lib.SLOW_CPU_SECONDS:
         text = resources.cpu_eval_text(episodes, steps, runs, fewer=1000, cost_steps=cost_steps)
         raise run_lib.RunError(text)
+
+
+def start_line(policy: trained.PolicyCheckpoint, episodes: int, chunk: int) -> str:
+    """What an evaluation is about to do, said once its checkpoint loaded and before
+    the compile: the chunks and, without an accelerator, the time it will take (a
+    10^4-episode CPU run is silent for minutes otherwise)."""
+    import jax
+
+    size = evaluation.chunk_size(episodes, chunk)
+    chunks = -(-episodes // size)
+    line = (
+        f"{policy.run_dir}: epoch {policy.epoch}, {resources.count(episodes, 'episode')} in "
+        f"{resources.count(chunks, 'chunk')} of {size:,}; compiling the unroll"
+    )
+    if jax.default_backend() == "cpu" and policy.spec.env == "fetch":
+        cost = resources.eval_cost_steps(policy.spec, episodes)
+        line += (
+            f" (~{resources.duration(resources.estimate_cpu_eval_seconds(1, cost))} "
+            "on this CPU, compile included)"
+        )
+    return line
 
 
 LINE_SECONDS = 30.0  # progress lines in a log: at most one this often
@@ -259,6 +280,8 @@ def main(argv: list[str] | None = None) -> int:
             record = evaluation.evaluate_run(
                 run_dir, episodes, seed=args.seed, chunk=args.chunk, progress=_progress(),
                 reuse=args.reuse, epoch=args.epoch,
+                announce=lambda policy: print(start_line(policy, episodes, args.chunk),
+                                              file=sys.stderr, flush=True),
             )  # fmt: skip
             if record.get("reused"):
                 print(f"{run_dir}: epoch {record['checkpoint_epoch']}, from its eval.json")

@@ -241,7 +241,7 @@ def evaluate_policy(
     ``progress``: a tqdm-like wrapper of the chunk iterator (None: no bar).
     """
     check_counts(episodes, chunk)
-    chunk = min(chunk, episodes)
+    chunk = chunk_size(episodes, chunk)
     env, spec = policy.env, policy.spec
     key = jax.random.fold_in(jax.random.PRNGKey(seed), EVAL_STREAM)
     fn = make_chunk_fn(env, spec.ddpg, chunk)
@@ -281,6 +281,15 @@ def evaluate_policy(
         "chunk": int(chunk),
         "chunks": len(starts),
     }
+
+
+def chunk_size(episodes: int, chunk: int) -> int:
+    """The episodes of each compiled unroll: at most ``chunk``, as few unrolls as that
+    allows, and those of equal size, so that the last one's padding is under one
+    episode per unroll (10,000 episodes at most 8192 a chunk: 2 of 5000, not 2 of
+    8192 with 6384 discarded)."""
+    chunks = -(-episodes // chunk)
+    return -(-episodes // chunks)
 
 
 def check_counts(episodes, chunk) -> None:
@@ -403,13 +412,15 @@ def evaluate_run(
     write: bool = True,
     reuse: bool = False,
     epoch: int | None = None,
+    announce: Callable[[trained.PolicyCheckpoint], None] | None = None,
 ) -> dict:
     """Evaluates a run's last checkpoint; writes eval.json and eval.md into the run dir.
 
     ``reuse``: return the run's eval.json instead (:func:`stored_run_record`)
     when it holds the same checkpoint epoch, episode count and seed.
     ``epoch``: evaluate that kept checkpoint instead of the last (the record
-    says which, as ``checkpoint_epoch``).
+    says which, as ``checkpoint_epoch``). ``announce(policy)``: called once the
+    checkpoint has loaded, before the compile (eval.py says what is about to run).
     """
     check_counts(episodes, chunk)
     if reuse:
@@ -417,6 +428,8 @@ def evaluate_run(
         if stored is not None:
             return stored
     policy = trained.load_policy(run_dir, epoch)
+    if announce is not None:
+        announce(policy)
     return evaluate_loaded_run(
         policy, episodes, seed=seed, chunk=chunk, progress=progress, write=write
     )

@@ -256,6 +256,9 @@ def test_eval_writes_json_and_markdown_and_leaves_checkpoints_alone(run_dir):
     assert record["collision"] is None and record["paper"] is None  # PointReach: no case
     assert "by_target_band" not in record and "success by target" not in out  # no bands
     assert "chunk 2/2 done" in err  # progress as lines when stderr is not a terminal
+    # Said before the compile; 100 at most 64 a chunk are two chunks of 50, not 64 + 28 padding.
+    assert f"{run_dir}: epoch 1, 100 episodes in 2 chunks of 50; compiling the unroll\n" in err
+    assert record["chunk"] == 50 and record["chunks"] == 2
     for column in ("success", "failed_to_reach"):
         value = record[column]
         assert 0 <= value["ci95"][0] <= value["percent"] <= value["ci95"][1] <= 100
@@ -269,8 +272,8 @@ def test_eval_writes_json_and_markdown_and_leaves_checkpoints_alone(run_dir):
 def test_chunking_does_not_change_the_numbers(run_dir):
     policy = trained.load_policy(run_dir)
     one = evaluation.evaluate_policy(policy, 100, seed=3, chunk=100)
-    three = evaluation.evaluate_policy(policy, 100, seed=3, chunk=40)  # 120 run, 20 dropped
-    assert three["chunks"] == 3 and one["chunks"] == 1
+    three = evaluation.evaluate_policy(policy, 100, seed=3, chunk=40)  # 3 of 34: 2 dropped
+    assert three["chunks"] == 3 and three["chunk"] == 34 and one["chunks"] == 1
     strip = lambda r: {  # noqa: E731
         k: v for k, v in r.items() if k not in (*TIMING, "mean_final_distance")
     }
@@ -280,6 +283,19 @@ def test_chunking_does_not_change_the_numbers(run_dir):
     assert one["mean_final_distance"] == pytest.approx(three["mean_final_distance"], rel=1e-6)
     other = evaluation.evaluate_policy(policy, 100, seed=4, chunk=100)
     assert other["mean_final_distance"] != one["mean_final_distance"]  # fresh episodes per seed
+
+
+def test_chunks_are_as_few_as_the_limit_allows_and_of_equal_size():
+    cases = {(10_000, 8192): 5000, (100_000, 25_000): 25_000, (100_000, 8192): 7693,
+             (7, 25_000): 7, (1, 1): 1, (9, 2): 2}  # fmt: skip
+    for (episodes, limit), size in cases.items():
+        assert evaluation.chunk_size(episodes, limit) == size, (episodes, limit)
+    for episodes in range(1, 60):
+        for limit in range(1, 20):
+            size = evaluation.chunk_size(episodes, limit)
+            chunks = -(-episodes // size)
+            assert size <= limit and chunks == -(-episodes // limit)  # no extra unroll
+            assert 0 <= chunks * size - episodes < chunks  # under one padded episode each
 
 
 def test_episodes_with_an_undone_physics_step_are_counted_and_said(run_dir):
@@ -526,6 +542,13 @@ def test_the_committed_trained_run_loads_as_the_readme_uses_it():
     std = np.asarray(policy.normalizer.std["observation"])
     assert not np.allclose(std, 1.0) and not np.allclose(mean["observation"], 0.0)  # trained
     assert all(np.isfinite(np.asarray(m)).all() for m in mean.values())
+    # What eval.py says before compiling 10^4 of its episodes on this CPU: two chunks of
+    # 5000 (not 8192 and 1808 padded to 8192) and the CPU's estimate, 8 substeps priced.
+    seconds = resources.estimate_cpu_eval_seconds(1, 10_000 * 100 * 8 / 5)
+    assert eval_cli.start_line(policy, 10_000, 8192) == (
+        f"{policy.run_dir}: epoch 7, 10,000 episodes in 2 chunks of 5,000; compiling the "
+        f"unroll (~{resources.duration(seconds)} on this CPU, compile included)"
+    )
 
 
 def test_config_digest_of_runs_from_before_the_curriculum_is_unchanged():
