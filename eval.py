@@ -11,7 +11,8 @@ Evaluation loads each run's last checkpoint (or --epoch's; read-only), rebuilds
 the env from its config.json and runs the deterministic policy on --episodes
 fresh episodes, at most --chunk at a time (one compiled vmapped unroll per
 chunk, the chunks of equal size; the chunk bounds device memory and changes no
-episode's key, though XLA may round a batch of another size in the last bit). It prints one Table I
+episode's key, though XLA may round a batch of another size in the last bit).
+It says what it is about to run before each compile, and prints one Table I
 row per run (success, failed to reach, collision with 95% Wilson intervals,
 mean final distance, episodes/s) and writes eval.json and eval.md into each
 run directory. Runs that differ only in their training seed get one more
