@@ -84,6 +84,11 @@ ENV_HELP = {
     "c1": (float, "dense reward gain on the block-target distance"),
     "c2": (float, "dense reward gain on the obstacle term"),
     "c3": (float, "gain of the joint-speed penalty c3 * |qdot|^2 (eq. 3; 0: off)"),
+    "c_reach": (
+        float,
+        "not in the paper: reward -c_reach * |grip site - block| (m) each step, a reason "
+        "to go to the block that eq. 2 lacks (0: off)",
+    ),
     "obstacle_clearance": (
         float,
         "S2: at reset the obstacle's surface at least this far from the grip site (m; 0: anywhere)",

@@ -314,10 +314,14 @@ SHAPING_FIELDS = RESUME_CHANGEABLE["fetch"]
 
 
 def shaping_of(spec: RunSpec) -> dict:
-    """The S2 run's collision penalty and spawn clearances; {} for other runs."""
-    if not spec.has_obstacle:
-        return {}
-    return {name: spec.env_config[name] for name in SHAPING_FIELDS}
+    """The S2 run's collision penalty and spawn clearances, and a Fetch run's reach
+    term when it has one (``c_reach``); {} for other runs."""
+    shaping = {}
+    if spec.env == "fetch" and spec.env_config.get("c_reach", 0.0) > 0:
+        shaping["c_reach"] = spec.env_config["c_reach"]
+    if spec.has_obstacle:
+        shaping.update({name: spec.env_config[name] for name in SHAPING_FIELDS})
+    return shaping
 
 
 def comparable_to_paper(spec: RunSpec) -> bool:
@@ -352,6 +356,8 @@ def config_digest(spec: RunSpec) -> str:
         del values["env_config"]["obstacle_block_clearance"]  # the same: 0, as before it
     if values["env_config"].get("obstacle_ghost") is False:
         del values["env_config"]["obstacle_ghost"]  # a solid obstacle, as before the field
+    if values["env_config"].get("c_reach") == 0.0:
+        del values["env_config"]["c_reach"]  # no reach term, as before the field
     return hashlib.sha256(json.dumps(values, sort_keys=True).encode()).hexdigest()[:12]
 
 
@@ -514,7 +520,11 @@ def markdown_rows(record: dict, compare_paper: bool = False) -> list[list[str]]:
     if compare_paper:
         paper = record.get("paper")
         values = [_paper_cell(paper[name]) for name in COLUMNS] if paper else ["-"] * 3
-        rows.append(["paper (Table I)", case, "-", "100000" if paper else "-", *values, "-", "-"])
+        # The paper's own case, without what the run adds to it (C=3, a reach term, ...).
+        paper_case = f"{record['scenario']} {record['reward']}" if record["scenario"] else case
+        rows.append(
+            ["paper (Table I)", paper_case, "-", "100000" if paper else "-", *values, "-", "-"]
+        )
     return rows
 
 
@@ -580,10 +590,12 @@ def seed_summaries(records: Sequence[dict]) -> list[dict]:
 def _case_text(record: dict) -> str:
     """The case, with the S2 shaping the record holds: "s2 sparse, C=3, clearance 0.03 m"
     (and ", block clearance 0.03 m" or ", ghost obstacle (not S2)" where the record
-    has one)."""
+    has one; "s1 dense, reach term 0.5" for a run with ``c_reach``)."""
     if not record["scenario"]:
         return record["env"]
     parts = [f"{record['scenario']} {record['reward']}"]
+    if record.get("c_reach"):
+        parts.append(f"reach term {record['c_reach']:g}")
     if record.get("collision_penalty"):
         parts.append(f"C={record['collision_penalty']:g}")
     if record.get("obstacle_clearance") is not None:

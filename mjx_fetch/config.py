@@ -58,6 +58,11 @@ class EnvConfig:
     c1: float = 1.0  # dense gain on R_d
     c2: float = 1.0  # dense gain on the obstacle term
     c3: float = 0.0  # gain on ||qdot||^2 of the 7 arm joints (eq. 3); 0 = off
+    # Not in the paper: -c_reach * ||grip site - block|| (m) each step, in either
+    # reward; a reason to go to the block, which eq. 2 rewards only once the
+    # block moves (benchmarks/RESULTS.md, "Where the paper preset's dense
+    # policies go"). Goal-independent, so HER's relabelling stays exact. 0 = off.
+    c_reach: float = 0.0
     # Not in the paper: -collision_penalty for each control step in which the
     # obstacle touches the robot (S2). Eq. 1's proximity term is measured
     # from the grip site, and the palm and fingers reach past its 5 cm zone.
@@ -138,6 +143,7 @@ class EnvConfig:
             "c1",
             "c2",
             "c3",
+            "c_reach",
             "collision_penalty",
             "block_min_gripper_distance",
             "obstacle_clearance",

@@ -452,6 +452,10 @@ class FetchPickAndPlace:
         }
         if self.config.has_obstacle:  # S1 has none: no 4 bytes per stored step
             reward_info["obstacle_contact"] = contact
+        if self.config.c_reach > 0:  # stored only when the reward reads it
+            reward_info["grip_block_distance"] = jnp.linalg.norm(grip_pos - obj_pos).astype(
+                jnp.float32
+            )
         return obs, reward_info
 
     def _metrics(self, obs, reward_info, collided, unstable, nonfinite):

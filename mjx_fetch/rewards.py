@@ -34,7 +34,8 @@ def compute_reward(
       reward_info: dict of (...) arrays: "obstacle_distance" (R_o, end-effector
         to obstacle surface, m), "joint_speed_sq" (||qdot||^2 of the arm) and
         "obstacle_contact" (1.0 if the obstacle touched the robot during the
-        step; read only when config.collision_penalty > 0).
+        step; read only when config.collision_penalty > 0) and
+        "grip_block_distance" (m; read only when config.c_reach > 0).
     Returns:
       (...) float32 rewards. Broadcasts over leading dimensions.
     """
@@ -57,6 +58,8 @@ def compute_reward(
         reward = reward - config.collision_penalty * contact
     if config.c3 > 0:
         reward = reward - config.c3 * jnp.asarray(reward_info["joint_speed_sq"])
+    if config.c_reach > 0:
+        reward = reward - config.c_reach * jnp.asarray(reward_info["grip_block_distance"])
     return reward.astype(jnp.float32)
 
 
@@ -65,7 +68,7 @@ def reward_range(config: EnvConfig) -> tuple[float, float]:
 
     The trainer clips critic targets to [low, high] / (1 - gamma) (ddpg_jax.spec.reward_bounds).
     """
-    if config.reward == "sparse" and config.c3 == 0:
+    if config.reward == "sparse" and config.c3 == 0 and config.c_reach == 0:
         if config.obstacle_is_solid:
             return -2.0 - config.collision_penalty, 0.0
         return -1.0, 0.0

@@ -222,6 +222,18 @@ def test_reward_function_against_hand_computed_values():
     assert float(compute_reward(ghost_dense, ag, dg, touching)) == pytest.approx(-0.5)
     assert float(compute_reward(ghost_dense, ag, dg, info)) == pytest.approx(-0.5)
     assert reward_range(ghost) == (-1.0, 0.0) and reward_range(sparse_c) == (-5.0, 0.0)
+    # The reach term (not in the paper, off by default) charges the grip site's
+    # distance to the block, in either reward, and leaves sparse unbounded below.
+    reach = {**info, "grip_block_distance": jnp.array(0.2)}
+    s1_reach = EnvConfig(scenario="s1", reward="dense", c_reach=0.5)
+    assert float(compute_reward(s1_reach, ag, dg, reach)) == pytest.approx(-(0.5 + 0.1))
+    sparse_reach = s1_reach.replace(reward="sparse")
+    assert float(compute_reward(sparse_reach, dg, dg, reach)) == pytest.approx(-0.1)
+    assert float(compute_reward(sparse_reach, ag, dg, reach)) == pytest.approx(-1.1)
+    assert reward_range(sparse_reach) == (-float("inf"), 0.0)
+    assert reward_range(EnvConfig(scenario="s1")) == (-1.0, 0.0)
+    with pytest.raises(ValueError, match="c_reach must be finite and >= 0"):
+        EnvConfig(c_reach=-0.1)
     # Broadcasts over leading dims (HER relabels whole batches).
     big_ag = jnp.zeros((5, 4, 3))
     big_info = {k: jnp.broadcast_to(v, (5, 4)) for k, v in info.items()}
@@ -229,6 +241,25 @@ def test_reward_function_against_hand_computed_values():
     contacts = jnp.zeros((5, 4)).at[1, 2].set(1.0)
     big = compute_reward(sparse_c, big_ag, dg, {**big_info, "obstacle_contact": contacts})
     assert big.shape == (5, 4) and float(big[1, 2]) == -5.0 and float(big[0, 0]) == -2.0
+
+
+def test_reach_term_reads_the_grip_site_to_block_distance_stored_only_when_on(s1):
+    state = s1.reset(s1.keys(7))
+    assert "grip_block_distance" not in state.info["reward_info"]  # off: nothing stored
+    one = jax.tree.map(lambda x: x[0], state)
+    env = FetchPickAndPlace(EnvConfig(scenario="s1", reward="dense", c_reach=0.5))
+    obs, info = jax.jit(env._observe)(
+        one.data, one.info["obstacle"], one.obs["desired_goal"], jnp.zeros(())
+    )
+    for key, value in one.obs.items():  # S1's observation (to rounding: no vmap here)
+        np.testing.assert_allclose(obs[key], value, rtol=1e-5, atol=1e-7)
+    grip, block = np.asarray(obs["observation"][0:3]), np.asarray(obs["observation"][3:6])
+    distance = float(info["grip_block_distance"])
+    assert distance == pytest.approx(float(np.linalg.norm(grip - block)), rel=1e-6)
+    assert distance > 0.05  # the block starts >= 0.1 m from the gripper in (x, y)
+    goal_distance = float(np.linalg.norm(obs["achieved_goal"] - obs["desired_goal"]))
+    reward = float(env.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
+    assert reward == pytest.approx(-(goal_distance + 0.5 * distance), rel=1e-5)
 
 
 def _with_goal_on_block(state):

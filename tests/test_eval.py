@@ -170,6 +170,19 @@ def test_the_case_column_names_the_s2_shaping_a_run_adds_to_the_paper():
     )
     older = _record("old", 0, 90, collision=2)  # an eval.json from before the fields
     assert "| old | s2 sparse | 5 |" in evaluation.markdown_table([older])
+    # The reach term (not in the paper) is named in either scenario when on.
+    reach = spec_lib.build_spec({"scenario": "s1", "reward": "dense", "c_reach": 0.5})
+    assert evaluation.shaping_of(reach) == {"c_reach": 0.5}
+    assert evaluation.shaping_of(spec_lib.build_spec({"scenario": "s1", "reward": "dense"})) == {}
+    assert "c_reach" not in evaluation.shaping_of(s2)
+    reach_record = _record("r", 0, 90) | {"scenario": "s1", "reward": "dense", "c_reach": 0.5}
+    assert "| r | s1 dense, reach term 0.5 | 5 |" in evaluation.markdown_table([reach_record])
+    paper = evaluation.markdown_table([reach_record | {"paper": {"success": 36.03,
+        "failed_to_reach": 63.97, "collision": None}}], compare_paper=True)  # fmt: skip
+    assert "| paper (Table I) | s1 dense | - | 100000 | 36.030 |" in paper  # the paper's case
+    # On, it is another configuration (off, it is none: the digest test below).
+    off = spec_lib.build_spec({"scenario": "s1", "reward": "dense"})
+    assert evaluation.config_digest(reach) != evaluation.config_digest(off)
 
 
 def _record(run, seed, success, digest="abc", collision=None, episodes=100):
@@ -562,6 +575,9 @@ def test_config_digest_of_runs_from_before_the_curriculum_is_unchanged():
         assert evaluation.config_digest(scheduled) != stored
         ghost = dataclasses.replace(spec, env_config={**spec.env_config, "obstacle_ghost": True})
         assert evaluation.config_digest(ghost) != stored
+        # A run of today, which stores c_reach = 0 (no reach term), groups with these.
+        no_reach = dataclasses.replace(spec, env_config={**spec.env_config, "c_reach": 0.0})
+        assert evaluation.config_digest(no_reach) == stored
 
 
 def test_seeds_of_one_gated_curriculum_share_a_digest_whichever_stages_they_began():

@@ -218,6 +218,8 @@ def test_resume_of_a_finished_run_trains_nothing(runs, jax_cache):
         (["--gamma", "1.5"], "--gamma"),
         (["--scenario", "s3"], "argument --scenario: invalid choice: 's3'"),
         (["--env", "fetch", "--c1", "-1"], "--c1: c1 must be finite and >= 0"),
+        (["--env", "fetch", "--c-reach", "-1"], "--c-reach: c_reach must be finite and >= 0"),
+        (["--c-reach", "0.5"], "--c-reach applies to --env fetch only"),
         (["--epochs", "0"], "--epochs must be a positive int"),
         (["--buffer-size", "8"], "--buffer-size: buffer_size: 8 transitions hold 0 episodes"),
         (["--scenario", "s2"], "--scenario applies to --env fetch only"),
@@ -569,7 +571,7 @@ def test_every_ddpg_config_field_has_a_documented_flag():
         assert "--" + name.replace("_", "-") in text, name
     for flag in ("--scenario", "--reward", "--num-envs", "--epochs", "--preset", "--seed",
                  "--run-dir", "--resume", "--save-buffer", "--save-buffer-at-stop", "--eval-episodes", "--episode-length",
-                 "--action-mode", "--dense-obstacle-term", "--c1", "--c2", "--c3",
+                 "--action-mode", "--dense-obstacle-term", "--c1", "--c2", "--c3", "--c-reach",
                  "--allow-slow-cpu", "--jax-cache-dir", "--batches-per-cycle",
                  "--cycles-per-epoch"):  # fmt: skip
         assert flag in text, flag
