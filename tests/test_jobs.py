@@ -252,12 +252,18 @@ def test_default_preset_job_trains_the_dense_rows_and_refuses_an_unknown_case(tm
         tmp_path,
         "SCENARIO=s2 REWARD=dense TL=300 bash benchmarks/jobs/default_preset.sh",
         "SCENARIO=s1 REWARD=dense SEED=1 EPOCHS=20 bash benchmarks/jobs/default_preset.sh",
+        "SCENARIO=s1 REWARD=dense REACH=1 bash benchmarks/jobs/default_preset.sh",
     )
     assert (
         "train.py --run-dir runs/s2-dense-default-s0 --scenario s2 --reward dense --seed 0 "
         "--epochs 15 --keep-checkpoints 1 --time-limit 300 --save-buffer-at-stop"
     ) in logs["s2-dense-default-s0"]
     assert "--scenario s1 --reward dense --seed 1 --epochs 20 " in logs["s1-dense-default-s1"]
+    assert "--c-reach" not in logs["s1-dense-default-s1"] + logs["s2-dense-default-s0"]
+    assert (
+        "train.py --run-dir runs/s1-dense-default-s0-reach1 --scenario s1 --reward dense "
+        "--seed 0 --epochs 15 --c-reach 1 --keep-checkpoints 1 "
+    ) in logs["s1-dense-default-s0-reach1"]
     for bad, message in (
         ("SCENARIO=s3", "unknown SCENARIO 's3' (s1 or s2)"),
         ("REWARD=shaped", "unknown REWARD 'shaped' (sparse or dense)"),
