@@ -111,7 +111,8 @@ class State:
     metrics: float32 scalars (is_success, failed_to_reach, collided, reached,
     distance, obstacle_distance, physics_unstable, nonfinite_action).
     info: {"step": int32, "obstacle": {"pos": (3,), "vel": (3,)},
-    "reward_info": {"obstacle_distance", "joint_speed_sq", "obstacle_contact" (S2)}}.
+    "reward_info": {"obstacle_distance", "joint_speed_sq", "obstacle_contact" (S2),
+    "grip_block_distance" (with c_reach > 0)}}.
     """
 
     data: mjx.Data
