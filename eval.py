@@ -165,11 +165,8 @@ def start_line(policy: trained.PolicyCheckpoint, episodes: int, chunk: int) -> s
         f"{resources.count(chunks, 'chunk')} of {size:,}; compiling the unroll"
     )
     if jax.default_backend() == "cpu" and policy.spec.env == "fetch":
-        cost = resources.eval_cost_steps(policy.spec, episodes)
-        line += (
-            f" (~{resources.duration(resources.estimate_cpu_eval_seconds(1, cost))} "
-            "on this CPU, compile included)"
-        )
+        seconds = resources.run_cpu_eval_seconds(policy.spec, episodes)
+        line += f" (~{resources.duration(seconds)} on this CPU, compile included)"
     return line
 
 

@@ -521,10 +521,10 @@ def markdown_rows(record: dict, compare_paper: bool = False) -> list[list[str]]:
         paper = record.get("paper")
         values = [_paper_cell(paper[name]) for name in COLUMNS] if paper else ["-"] * 3
         # The paper's own case, without what the run adds to it (C=3, a reach term, ...).
-        paper_case = f"{record['scenario']} {record['reward']}" if record["scenario"] else case
         rows.append(
-            ["paper (Table I)", paper_case, "-", "100000" if paper else "-", *values, "-", "-"]
-        )
+            ["paper (Table I)", _paper_case(record), "-", "100000" if paper else "-", *values,
+             "-", "-"]
+        )  # fmt: skip
     return rows
 
 
@@ -587,13 +587,20 @@ def seed_summaries(records: Sequence[dict]) -> list[dict]:
     return summaries
 
 
+def _paper_case(record: dict) -> str:
+    """The paper's case of the record, "s2 sparse" (the env's name for other envs)."""
+    if not record["scenario"]:
+        return record["env"]
+    return f"{record['scenario']} {record['reward']}"
+
+
 def _case_text(record: dict) -> str:
     """The case, with the S2 shaping the record holds: "s2 sparse, C=3, clearance 0.03 m"
     (and ", block clearance 0.03 m" or ", ghost obstacle (not S2)" where the record
     has one; "s1 dense, reach term 0.5" for a run with ``c_reach``)."""
     if not record["scenario"]:
-        return record["env"]
-    parts = [f"{record['scenario']} {record['reward']}"]
+        return _paper_case(record)
+    parts = [_paper_case(record)]
     if record.get("c_reach"):
         parts.append(f"reach term {record['c_reach']:g}")
     if record.get("collision_penalty"):

@@ -210,11 +210,10 @@ def trained_example_text(run_dir: Path = TRAINED_EXAMPLE) -> str | None:
         spec = spec_from_config(json.loads(path.read_text()), path)
     except (OSError, ValueError, RunError):
         return None
-    seconds = estimate_cpu_eval_seconds(1, eval_cost_steps(spec, EXAMPLE_EPISODES))
     return (
         "  To see a policy trained on a GPU pick and place here, evaluate the one the "
         f"project ships: python eval.py --run {os.path.relpath(run_dir)} --episodes "
-        f"{EXAMPLE_EPISODES} (~{duration(seconds)})."
+        f"{EXAMPLE_EPISODES} (~{duration(run_cpu_eval_seconds(spec, EXAMPLE_EPISODES))})."
     )
 
 
@@ -231,6 +230,12 @@ def eval_cost_steps(spec, episodes: int) -> float:
     """A Fetch run's evaluation of ``episodes`` episodes in env steps of the
     measured 5-substep physics: its own steps scaled by substep_ratio (the cost of a step)."""
     return episodes * spec.episode_length * substep_ratio(spec)
+
+
+def run_cpu_eval_seconds(spec, episodes: int) -> float:
+    """Wall time on this CPU of evaluating one Fetch run on ``episodes`` episodes,
+    its compile included."""
+    return estimate_cpu_eval_seconds(1, eval_cost_steps(spec, episodes))
 
 
 def estimate_cpu_eval_seconds(runs: int, steps: float) -> float:
