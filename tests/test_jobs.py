@@ -119,19 +119,23 @@ def test_then_profile_runs_the_job_and_profiles_only_in_the_time_left(tmp_path):
     assert missing.returncode == 2 and "usage: then_profile.sh JOB_SCRIPT" in missing.stderr
 
 
-def test_piece_resumes_with_the_jobs_keep_checkpoints_and_not_its_other_flags(tmp_path):
+def test_piece_resumes_with_the_jobs_keep_checkpoints_and_epochs_and_not_its_other_flags(
+    tmp_path,
+):
     fake = _echoing_python(tmp_path)
     run, out = tmp_path / "run", tmp_path / "out"
-    call = f"piece {run} log 60 --scenario s1 --keep-checkpoints 30"
+    call = f"piece {run} log 60 --scenario s1 --epochs 25 --keep-checkpoints 30"
     fresh = _helper(call, out, fake)
     assert fresh.returncode == 0, fresh.stderr
-    assert f"train.py --run-dir {run} --scenario s1 --keep-checkpoints 30 --time-limit 60" in (
-        fresh.stdout
+    assert (
+        f"train.py --run-dir {run} --scenario s1 --epochs 25 --keep-checkpoints 30 "
+        "--time-limit 60" in fresh.stdout
     )
     (run / "checkpoints").mkdir(parents=True)
     resumed = _helper(call, out, fake).stdout.strip().splitlines()[-1]
+    # --epochs is the new total (train.py --resume RUN --epochs N extends a finished run)
     assert resumed.startswith(
-        f"python3 train.py --resume {run} --keep-checkpoints 30 --time-limit 60"
+        f"python3 train.py --resume {run} --epochs 25 --keep-checkpoints 30 --time-limit 60"
     )
     assert "--scenario" not in resumed
     plain = _helper(f"piece {run} log 60 --scenario s1", out, fake).stdout.strip().splitlines()

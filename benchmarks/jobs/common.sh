@@ -29,10 +29,13 @@ piece() {
   local run=$1 log=$2 seconds=$3
   shift 3
   local how=(--run-dir "$run" "$@") keep=() args=("$@") i
-  # A resume trains on the stored configuration, not on ARGS; --keep-checkpoints
-  # is not stored, so it is passed again (else the resume keeps 3).
+  # A resume trains on the stored configuration, not on ARGS, but for two flags
+  # passed again: --keep-checkpoints, which is not stored (else the resume keeps 3),
+  # and --epochs, the new total (so EPOCHS=25 on a copy of a 10-epoch run trains to 25).
   for i in "${!args[@]}"; do
-    [ "${args[$i]}" = --keep-checkpoints ] && keep=(--keep-checkpoints "${args[$((i + 1))]}")
+    case ${args[$i]} in
+      --keep-checkpoints | --epochs) keep+=("${args[$i]}" "${args[$((i + 1))]}") ;;
+    esac
   done
   [ -d "$run/checkpoints" ] && how=(--resume "$run" "${keep[@]}")
   python3 train.py "${how[@]}" --time-limit "$seconds" --save-buffer-at-stop \
