@@ -580,6 +580,26 @@ def test_config_digest_of_runs_from_before_the_curriculum_is_unchanged():
         assert evaluation.config_digest(no_reach) == stored
 
 
+def test_the_committed_reach_term_pair_differs_in_the_reach_term_alone():
+    """README's "the same seed, preset and physics, the reach term the only
+    difference": the committed v52 / v53 S1 dense runs, config against config."""
+    trained_dir = ROOT / "benchmarks" / "trained"
+    specs, stored = {}, {}
+    for name in ("s1-dense-2048envs-default", "s1-dense-reach1-2048envs-default"):
+        config = json.loads((trained_dir / name / "config.json").read_text())["spec"]
+        specs[name] = spec_lib.RunSpec.from_dict(config)
+        stored[name] = json.loads((trained_dir / name / "eval.json").read_text())
+        assert evaluation.config_digest(specs[name]) == stored[name]["config_digest"]
+        assert stored[name]["episodes"] == 100_000 and stored[name]["checkpoint_epoch"] == 10
+    plain, reach = specs.values()
+    assert reach.env_config["c_reach"] == 1.0 and plain.env_config.get("c_reach", 0.0) == 0.0
+    assert dataclasses.replace(reach, env_config={**reach.env_config, "c_reach": 0.0}) == (
+        dataclasses.replace(plain, env_config={**plain.env_config, "c_reach": 0.0})
+    )
+    assert stored["s1-dense-reach1-2048envs-default"]["c_reach"] == 1.0
+    assert "c_reach" not in stored["s1-dense-2048envs-default"]
+
+
 def test_seeds_of_one_gated_curriculum_share_a_digest_whichever_stages_they_began():
     """A seed whose test success never reached the gate is one of the recipe's seeds,
     not a configuration of its own; another schedule is another configuration."""
