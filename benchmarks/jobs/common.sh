@@ -28,16 +28,16 @@ card_share() {
 piece() {
   local run=$1 log=$2 seconds=$3
   shift 3
-  local how=(--run-dir "$run" "$@") keep=() args=("$@") i
+  local how=(--run-dir "$run" "$@") again=() args=("$@") i
   # A resume trains on the stored configuration, not on ARGS, but for two flags
   # passed again: --keep-checkpoints, which is not stored (else the resume keeps 3),
   # and --epochs, the new total (so EPOCHS=25 on a copy of a 10-epoch run trains to 25).
   for i in "${!args[@]}"; do
     case ${args[$i]} in
-      --keep-checkpoints | --epochs) keep+=("${args[$i]}" "${args[$((i + 1))]}") ;;
+      --keep-checkpoints | --epochs) again+=("${args[$i]}" "${args[$((i + 1))]}") ;;
     esac
   done
-  [ -d "$run/checkpoints" ] && how=(--resume "$run" "${keep[@]}")
+  [ -d "$run/checkpoints" ] && how=(--resume "$run" "${again[@]}")
   python3 train.py "${how[@]}" --time-limit "$seconds" --save-buffer-at-stop \
     --jax-cache-dir "$CACHE" >>"$OUT/$log.log" 2>&1
   local rc=$?
