@@ -41,7 +41,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ddpg_jax import trained
-from ddpg_jax.spec import RESUME_CHANGEABLE, RunError, RunSpec, spec_after
+from ddpg_jax.spec import RESUME_CHANGEABLE, RunError, RunSpec, reach_term_text, spec_after
 from ddpg_jax.training import networks_for
 
 Z_95 = 1.959963984540054  # two-sided 95 % normal quantile
@@ -602,7 +602,7 @@ def _case_text(record: dict) -> str:
         return _paper_case(record)
     parts = [_paper_case(record)]
     if record.get("c_reach"):
-        parts.append(f"reach term {record['c_reach']:g}")
+        parts.append(reach_term_text(record["c_reach"]))
     if record.get("collision_penalty"):
         parts.append(f"C={record['collision_penalty']:g}")
     if record.get("obstacle_clearance") is not None:

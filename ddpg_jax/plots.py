@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ddpg_jax.run_logging import read_metrics_csv
-from ddpg_jax.spec import RunError
+from ddpg_jax.spec import RunError, reach_term_text
 
 X_AXES = {"epoch": "epoch", "env_steps": "env steps", "wall_time": "wall-clock seconds"}
 PANELS = (
@@ -25,15 +25,17 @@ LAYOUTS = ("auto", "overlay", "rows")
 
 
 def run_label(run_dir: Path) -> str:
-    """'s2-sparse (dirname)' from config.json, else the directory name."""
+    """'s2 sparse (dirname)' from config.json ('s1 dense, reach term 1 (dirname)' for a
+    run with the reach term, which is not the paper's reward), else the directory name."""
     try:
         spec = json.loads((run_dir / "config.json").read_text())["spec"]
         env = spec["env"]
-        name = (
-            env
-            if env != "fetch"
-            else f"{spec['env_config']['scenario']} {spec['env_config']['reward']}"
-        )
+        name = env
+        if env == "fetch":
+            config = spec["env_config"]
+            name = f"{config['scenario']} {config['reward']}"
+            if config.get("c_reach", 0.0) > 0:
+                name += f", {reach_term_text(config['c_reach'])}"
         return f"{name} ({run_dir.name})"
     except (OSError, ValueError, KeyError, TypeError):
         return run_dir.name

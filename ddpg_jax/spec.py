@@ -174,6 +174,11 @@ def option_error(error: ValueError, names) -> RunError:
     return RunError(text)
 
 
+def reach_term_text(c_reach: float) -> str:
+    """How tables and plots name a run's reach term (not in the paper): 'reach term 0.5'."""
+    return f"reach term {c_reach:g}"
+
+
 def reward_bounds(env: str, env_config) -> dict:
     """DDPGConfig reward_min/reward_max from the env's one-step reward range
     (``env_config``: an EnvConfig or its dict; PointReach's keywords)."""

@@ -372,6 +372,19 @@ def test_plot_writes_a_png(run_dir, tmp_path):
     assert code == 0 and (tmp_path / "w.png").stat().st_size > 1000
 
 
+def test_plot_labels_name_the_reach_term_as_the_table_does():
+    from ddpg_jax import plots
+
+    trained_dir = ROOT / "benchmarks" / "trained"
+    reach = trained_dir / "s1-dense-reach1-2048envs-default"
+    assert plots.run_label(reach) == f"s1 dense, reach term 1 ({reach.name})"
+    assert "| s1 dense, reach term 1 |" in evaluation.markdown_table(
+        [json.loads((reach / "eval.json").read_text())]
+    )
+    plain = trained_dir / "s1-dense-2048envs-default"
+    assert plots.run_label(plain) == f"s1 dense ({plain.name})"
+
+
 # ------------------------------------------------------------ failures
 
 
