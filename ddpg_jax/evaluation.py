@@ -41,7 +41,14 @@ import jax.numpy as jnp
 import numpy as np
 
 from ddpg_jax import trained
-from ddpg_jax.spec import RESUME_CHANGEABLE, RunError, RunSpec, reach_term_text, spec_after
+from ddpg_jax.spec import (
+    RESUME_CHANGEABLE,
+    RunError,
+    RunSpec,
+    reach_gain,
+    reach_term_text,
+    spec_after,
+)
 from ddpg_jax.training import networks_for
 
 Z_95 = 1.959963984540054  # two-sided 95 % normal quantile
@@ -317,8 +324,8 @@ def shaping_of(spec: RunSpec) -> dict:
     """The S2 run's collision penalty and spawn clearances, and a Fetch run's reach
     term when it has one (``c_reach``); {} for other runs."""
     shaping = {}
-    if spec.env == "fetch" and spec.env_config.get("c_reach", 0.0) > 0:
-        shaping["c_reach"] = spec.env_config["c_reach"]
+    if spec.env == "fetch" and reach_gain(spec.env_config) > 0:
+        shaping["c_reach"] = reach_gain(spec.env_config)
     if spec.has_obstacle:
         shaping.update({name: spec.env_config[name] for name in SHAPING_FIELDS})
     return shaping

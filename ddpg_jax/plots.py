@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ddpg_jax.run_logging import read_metrics_csv
-from ddpg_jax.spec import RunError, reach_term_text
+from ddpg_jax.spec import RunError, reach_gain, reach_term_text
 
 X_AXES = {"epoch": "epoch", "env_steps": "env steps", "wall_time": "wall-clock seconds"}
 PANELS = (
@@ -34,8 +34,8 @@ def run_label(run_dir: Path) -> str:
         if env == "fetch":
             config = spec["env_config"]
             name = f"{config['scenario']} {config['reward']}"
-            if config.get("c_reach", 0.0) > 0:
-                name += f", {reach_term_text(config['c_reach'])}"
+            if reach_gain(config) > 0:
+                name += f", {reach_term_text(reach_gain(config))}"
         return f"{name} ({run_dir.name})"
     except (OSError, ValueError, KeyError, TypeError):
         return run_dir.name

@@ -174,6 +174,12 @@ def option_error(error: ValueError, names) -> RunError:
     return RunError(text)
 
 
+def reach_gain(env_config: Mapping[str, Any]) -> float:
+    """A run's reach-term gain ``c_reach`` from its env config (0.0 when off, and for
+    configs from before the field or of envs without it)."""
+    return env_config.get("c_reach", 0.0)
+
+
 def reach_term_text(c_reach: float) -> str:
     """How tables and plots name a run's reach term (not in the paper): 'reach term 0.5'."""
     return f"reach term {c_reach:g}"
