@@ -527,11 +527,9 @@ def markdown_rows(record: dict, compare_paper: bool = False) -> list[list[str]]:
     if compare_paper:
         paper = record.get("paper")
         values = [_paper_cell(paper[name]) for name in COLUMNS] if paper else ["-"] * 3
+        episodes = "100000" if paper else "-"
         # The paper's own case, without what the run adds to it (C=3, a reach term, ...).
-        rows.append(
-            ["paper (Table I)", _paper_case(record), "-", "100000" if paper else "-", *values,
-             "-", "-"]
-        )  # fmt: skip
+        rows.append(["paper (Table I)", _paper_case(record), "-", episodes, *values, "-", "-"])
     return rows
 
 
