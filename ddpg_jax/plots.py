@@ -2,7 +2,7 @@
 
 :func:`plot_runs` draws three columns: test success rate, actor loss and
 critic loss, against epochs, env steps or wall-clock seconds. Runs are
-overlaid in one row with a legend; with ``layout="rows"`` (the default when
+overlaid in one row with one legend under it; with ``layout="rows"`` (the default when
 exactly two runs are given, e.g. sparse vs dense) each run gets its own row.
 """
 
@@ -77,6 +77,21 @@ def plot_runs(
     if labels is not None:
         for curve, label in zip(curves, labels, strict=True):
             curve["label"] = label
+    out = Path(out)
+    if out.parent and not out.parent.exists():
+        raise RunError(f"--plot {out}: directory {out.parent} does not exist")
+    fig = figure(curves, x=x, layout=layout)
+    import matplotlib.pyplot as plt
+
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out
+
+
+def figure(curves: Sequence[dict], *, x: str, layout: str):
+    """The matplotlib figure for ``curves`` (from :func:`load_curves`). An overlay has one
+    legend, under the panels, so that it hides no curve however many runs it names; with
+    ``rows`` each row's titles name its run."""
     if layout == "auto":
         layout = "rows" if len(curves) == 2 else "overlay"
     groups = [[c] for c in curves] if layout == "rows" else [curves]
@@ -86,8 +101,12 @@ def plot_runs(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    ncol = min(3, len(curves))
+    legend_rows = -(-len(curves) // ncol) if layout == "overlay" else 0
+    legend_inches = 0.22 * legend_rows + (0.15 if legend_rows else 0.0)
+    height = 3.2 * len(groups) + legend_inches
     fig, axes = plt.subplots(
-        len(groups), len(PANELS), figsize=(4.2 * len(PANELS), 3.2 * len(groups)), squeeze=False
+        len(groups), len(PANELS), figsize=(4.2 * len(PANELS), height), squeeze=False
     )
     for row, group in enumerate(groups):
         for col, (column, title, scale) in enumerate(PANELS):
@@ -102,11 +121,8 @@ def plot_runs(
                 ax.set_ylabel("success %")
                 ax.set_ylim(-2, 102)
             ax.grid(alpha=0.3)
-            ax.legend(fontsize=7)
-    fig.tight_layout()
-    out = Path(out)
-    if out.parent and not out.parent.exists():
-        raise RunError(f"--plot {out}: directory {out.parent} does not exist")
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    if legend_rows:
+        handles, names = axes[0][0].get_legend_handles_labels()
+        fig.legend(handles, names, loc="lower center", ncol=ncol, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, legend_inches / height, 1, 1))
+    return fig

@@ -385,6 +385,28 @@ def test_plot_labels_name_the_reach_term_as_the_table_does():
     assert plots.run_label(plain) == f"s1 dense ({plain.name})"
 
 
+def test_an_overlay_has_one_legend_under_its_panels_hiding_no_curve():
+    from ddpg_jax import plots
+
+    columns = {c: [0.0, 0.5, 1.0] for c in ("env_steps", *(p[0] for p in plots.PANELS))}
+    curves = [{"label": f"run {i} with a long label", "columns": columns} for i in range(5)]
+    fig = plots.figure(curves, x="env_steps", layout="overlay")
+    fig.canvas.draw()
+    (legend,) = fig.legends
+    assert [t.get_text() for t in legend.get_texts()] == [c["label"] for c in curves]
+    assert all(not ax.get_legend() for ax in fig.axes)
+    box = legend.get_window_extent()
+    for ax in fig.axes:  # the legend sits below every panel, tick labels included
+        assert box.y1 < ax.get_tightbbox().y0
+    assert box.y0 >= 0
+    rows = plots.figure(curves[:2], x="env_steps", layout="rows")
+    assert not rows.legends and all(not ax.get_legend() for ax in rows.axes)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    plt.close(rows)
+
+
 # ------------------------------------------------------------ failures
 
 
