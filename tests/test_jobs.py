@@ -257,6 +257,7 @@ def test_default_preset_job_trains_the_dense_rows_and_refuses_an_unknown_case(tm
         "SCENARIO=s2 REWARD=dense TL=300 bash benchmarks/jobs/default_preset.sh",
         "SCENARIO=s1 REWARD=dense SEED=1 EPOCHS=20 bash benchmarks/jobs/default_preset.sh",
         "SCENARIO=s1 REWARD=dense REACH=1 bash benchmarks/jobs/default_preset.sh",
+        "SCENARIO=s2 REWARD=dense REACH=1 PENALTY=3 bash benchmarks/jobs/default_preset.sh",
     )
     assert (
         "train.py --run-dir runs/s2-dense-default-s0 --scenario s2 --reward dense --seed 0 "
@@ -268,8 +269,14 @@ def test_default_preset_job_trains_the_dense_rows_and_refuses_an_unknown_case(tm
         "train.py --run-dir runs/s1-dense-default-s0-reach1 --scenario s1 --reward dense "
         "--seed 0 --epochs 15 --c-reach 1 --keep-checkpoints 1 "
     ) in logs["s1-dense-default-s0-reach1"]
+    assert "--collision-penalty" not in logs["s1-dense-default-s0-reach1"]
+    assert (
+        "train.py --run-dir runs/s2-dense-default-s0-reach1-penalty3 --scenario s2 --reward dense "
+        "--seed 0 --epochs 15 --c-reach 1 --collision-penalty 3 --keep-checkpoints 1 "
+    ) in logs["s2-dense-default-s0-reach1-penalty3"]
     for bad, message in (
         ("SCENARIO=s3", "unknown SCENARIO 's3' (s1 or s2)"),
+        ("SCENARIO=s1 PENALTY=3", "PENALTY applies to SCENARIO=s2 only"),
         ("REWARD=shaped", "unknown REWARD 'shaped' (sparse or dense)"),
     ):
         done = _helper(f"{bad} bash benchmarks/jobs/default_preset.sh", tmp_path / "bad")
