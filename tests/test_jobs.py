@@ -85,6 +85,62 @@ def test_finished_reads_the_runs_epochs_from_its_config_and_checkpoint(tmp_path)
     assert _helper(f"finished {run}", tmp_path / "out").returncode == 0
 
 
+def _kept_run(tmp_path: Path, kept: tuple[int, ...], success: dict[int, float]) -> Path:
+    """A copy of the committed run, finished at its epoch 25, with checkpoints ``kept``
+    and its metrics.csv's test success set to ``success`` (0 elsewhere)."""
+    run = tmp_path / "runs" / "s2-run"
+    shutil.copytree(TRAINED, run)
+    for epoch in kept:
+        if epoch != 25:
+            shutil.copytree(run / "checkpoints" / "25", run / "checkpoints" / str(epoch))
+    config = json.loads((run / "config.json").read_text())
+    config["spec"]["epochs"] = 25
+    (run / "config.json").write_text(json.dumps(config))
+    lines = (run / "metrics.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    column, rows = header.index("test/is_success"), []
+    for line in lines[1:]:
+        cells = line.split(",")
+        cells[column] = str(success.get(int(cells[0]), 0.0))
+        rows.append(",".join(cells))
+    (run / "metrics.csv").write_text("\n".join([lines[0], *rows]) + "\n")
+    return run
+
+
+def test_best_kept_is_the_kept_epoch_of_highest_test_success_the_newest_among_equals(tmp_path):
+    # epoch 20 tests best, but is not kept; of 23-25, 23 and 24 tie: the newer wins
+    run = _kept_run(tmp_path, (23, 24, 25), {20: 0.9, 23: 0.5, 24: 0.5, 25: 0.3})
+    done = _helper(f"best_kept {run}", tmp_path / "out")
+    assert (done.returncode, done.stdout) == (0, "24\n"), done.stderr
+
+
+def test_default_preset_job_evaluates_the_best_kept_epoch_beside_the_last(tmp_path):
+    fake, out = _echoing_python(tmp_path, only="train.py|eval.py"), tmp_path / "out"
+    run = _kept_run(tmp_path, (23, 24, 25), {24: 0.6, 25: 0.4})
+    (run / "eval.json").write_text("{}")
+    call = f"RUN={run} SCENARIO=s2 KEEP=3 bash benchmarks/jobs/default_preset.sh"
+    done = _helper(call, out, fake)
+    assert done.returncode == 0, done.stderr
+    best = (out / "s2-run-eval-epoch24.log").read_text()
+    assert f"eval.py --run {run} --episodes 100000 --chunk 25000 --compare-paper --epoch 24" in best
+    assert "--epoch" not in (out / "s2-run-eval.log").read_text()  # the last, as before
+    assert (run / "eval-epoch24.json").exists()
+    with tarfile.open(out / "s2-run.tar.gz") as packed:
+        names = set(packed.getnames())
+    assert {n.split("/")[2] for n in names if n.startswith("s2-run/checkpoints/")} == {"25", "24"}
+    assert "s2-run/eval-epoch24.json" in names
+    # when the best is the last, one evaluation, one checkpoint
+    (out / "s2-run.tar.gz").unlink()
+    run = _kept_run(tmp_path / "again", (23, 24, 25), {25: 0.6})
+    done = _helper(
+        f"RUN={run} SCENARIO=s2 KEEP=3 bash benchmarks/jobs/default_preset.sh", out, fake
+    )
+    assert done.returncode == 0, done.stderr
+    assert not list(run.glob("eval-epoch*.json"))
+    with tarfile.open(out / "s2-run.tar.gz") as packed:
+        assert {n.split("/")[2] for n in packed.getnames() if "/checkpoints/" in n} == {"25"}
+
+
 def test_pack_writes_one_file_of_the_small_files_and_checkpoints_without_the_buffer(tmp_path):
     run = tmp_path / "s2-run"
     shutil.copytree(TRAINED, run)
@@ -257,7 +313,7 @@ def test_default_preset_job_trains_the_dense_rows_and_refuses_an_unknown_case(tm
         "SCENARIO=s2 REWARD=dense TL=300 bash benchmarks/jobs/default_preset.sh",
         "SCENARIO=s1 REWARD=dense SEED=1 EPOCHS=20 bash benchmarks/jobs/default_preset.sh",
         "SCENARIO=s1 REWARD=dense REACH=1 bash benchmarks/jobs/default_preset.sh",
-        "SCENARIO=s2 REWARD=dense REACH=1 PENALTY=3 bash benchmarks/jobs/default_preset.sh",
+        "SCENARIO=s2 REWARD=dense REACH=1 PENALTY=3 KEEP=5 bash benchmarks/jobs/default_preset.sh",
     )
     assert (
         "train.py --run-dir runs/s2-dense-default-s0 --scenario s2 --reward dense --seed 0 "
@@ -272,7 +328,7 @@ def test_default_preset_job_trains_the_dense_rows_and_refuses_an_unknown_case(tm
     assert "--collision-penalty" not in logs["s1-dense-default-s0-reach1"]
     assert (
         "train.py --run-dir runs/s2-dense-default-s0-reach1-penalty3 --scenario s2 --reward dense "
-        "--seed 0 --epochs 15 --c-reach 1 --collision-penalty 3 --keep-checkpoints 1 "
+        "--seed 0 --epochs 15 --c-reach 1 --collision-penalty 3 --keep-checkpoints 5 "
     ) in logs["s2-dense-default-s0-reach1-penalty3"]
     for bad, message in (
         ("SCENARIO=s3", "unknown SCENARIO 's3' (s1 or s2)"),

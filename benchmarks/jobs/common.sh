@@ -58,6 +58,17 @@ kept() {
 print(*kept_epochs_read_only(sys.argv[1] + '/checkpoints'), sep='\n')" "$1" 2>/dev/null
 }
 
+# best_kept RUN_DIR: of its kept checkpoints, the epoch with the highest test success in
+# metrics.csv (the newest among equals): a choice made on the training run's own test
+# episodes, so its 10^5-episode figure (fresh seeds) is named as the best epoch's.
+best_kept() {
+  # shellcheck disable=SC2046
+  python3 -c "import csv, sys; kept = set(sys.argv[2:]); \
+rows = [r for r in csv.DictReader(open(sys.argv[1])) if r['epoch'] in kept]; \
+print(max(reversed(rows), key=lambda r: float(r['test/is_success']))['epoch'])" \
+    "$1/metrics.csv" $(kept "$1")
+}
+
 # evaluate RUN_DIR LOG [eval.py flags]: $EPISODES test episodes with the paper's table.
 evaluate() {
   local run=$1 log=$2

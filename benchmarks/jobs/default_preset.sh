@@ -8,6 +8,8 @@
 #   SCENARIO=s1 REWARD=dense bash benchmarks/jobs/default_preset.sh   (Table I's dense rows)
 #   SCENARIO=s1 REWARD=dense REACH=1 bash benchmarks/jobs/default_preset.sh   (NOTES v53)
 #   SCENARIO=s2 REWARD=dense REACH=1 PENALTY=3 bash benchmarks/jobs/default_preset.sh
+# KEEP [1] checkpoints are kept, the last KEEP epochs'; with KEEP > 1 the best of them by
+# test success (best_kept) is evaluated too, into eval-epochN.json, when it is not the last.
 # s1_default.sh is this job for S1 sparse, 10 epochs.
 source benchmarks/jobs/common.sh
 SCENARIO=${SCENARIO:-s1}
@@ -15,6 +17,7 @@ REWARD=${REWARD:-sparse}
 SEED=${SEED:-0}
 TL=${TL:-450}
 EPOCHS=${EPOCHS:-15}
+KEEP=${KEEP:-1}
 case $SCENARIO in
   s1 | s2) ;;
   *) echo "unknown SCENARIO '$SCENARIO' (s1 or s2)" >&2; exit 2 ;;
@@ -39,6 +42,18 @@ if [ -n "${PENALTY:-}" ]; then
 fi
 R=${RUN:-runs/$SCENARIO-$REWARD-default-s$SEED$SUFFIX}
 piece "$R" "$(basename "$R")" "$TL" --scenario "$SCENARIO" --reward "$REWARD" --seed "$SEED" \
-  --epochs "$EPOCHS" "${SHAPING[@]}" --keep-checkpoints 1
-finished "$R" && evaluate "$R" "$(basename "$R")-eval"
-pack "$R"
+  --epochs "$EPOCHS" "${SHAPING[@]}" --keep-checkpoints "$KEEP"
+best=
+if finished "$R"; then
+  if [ "$KEEP" -gt 1 ]; then
+    best=$(best_kept "$R")
+    if [ "$best" != "$(kept "$R" | tail -n 1)" ]; then
+      evaluate "$R" "$(basename "$R")-eval-epoch$best" --epoch "$best" &&
+        cp "$R/eval.json" "$R/eval-epoch$best.json"
+    else
+      best=
+    fi
+  fi
+  evaluate "$R" "$(basename "$R")-eval"
+fi
+pack "$R" $best

@@ -8,11 +8,7 @@ R=runs/s1-dense-long-s0
 piece "$R" s1-dense-long-s0 "$TL" --scenario s1 --reward dense --keep-checkpoints 30
 if [ "${EVAL:-0}" = 1 ]; then
   evaluate "$R" s1-dense-long-s0-eval-last
-  # the best test epoch among the checkpoints still kept
-  # shellcheck disable=SC2046
-  best=$(python3 -c "import csv,sys; kept=set(sys.argv[2:]); \
-rows=[r for r in csv.DictReader(open(sys.argv[1])) if r['epoch'] in kept]; \
-print(max(rows, key=lambda r: float(r['test/is_success']))['epoch'])" "$R/metrics.csv" $(kept "$R"))
+  best=$(best_kept "$R")
   evaluate "$R" "s1-dense-long-s0-eval-epoch$best" --epoch "$best"
   pack "$R" "$best"
 else
