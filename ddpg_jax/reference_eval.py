@@ -151,8 +151,10 @@ def evaluate_run_reference(
     """The reference's success beside the MJX env's, for a run's last checkpoint (or ``epoch``'s).
 
     The MJX numbers come from the run's eval.json when it holds the same
-    checkpoint, episode count and seed, else from a fresh evaluation (which
-    writes eval.json); ``mjx=False`` skips them. Writes eval_gymnasium.json.
+    checkpoint, episode count and seed, else from a fresh evaluation, which
+    writes eval.json only where the run has none: an eval.json of another
+    evaluation (say Table I's 10^5 episodes) is kept. ``mjx=False`` skips them.
+    Writes eval_gymnasium.json.
     """
     import datetime
     import json
@@ -169,8 +171,14 @@ def evaluate_run_reference(
         )
         source = "eval.json"
         if mjx_record is None:
+            kept = (policy.run_dir / "eval.json").exists()  # another evaluation's: left as is
             mjx_record = evaluation.evaluate_loaded_run(
-                policy, episodes, seed=seed, chunk=chunk, progress=progress
+                policy,
+                episodes,
+                seed=seed,
+                chunk=chunk,
+                progress=progress,
+                write=write and not kept,
             )
             source = "evaluated"
     mjx_part = None

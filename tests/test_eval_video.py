@@ -263,7 +263,9 @@ def test_gymnasium_backend_reuses_a_matching_mjx_evaluation(s1_run):
     assert "| s1-run | MJX | 1 | 2 | 50.000" in reference_eval.markdown_table(record)
 
 
-def test_gymnasium_backend_loads_the_policy_once_without_a_matching_record(s1_run, monkeypatch):
+def test_gymnasium_backend_loads_the_policy_once_and_keeps_another_evaluations_eval_json(
+    s1_run, monkeypatch
+):
     # No eval.json: the MJX side evaluates the policy the reference side loaded.
     loads, real_load_policy = [], trained.load_policy
     monkeypatch.setattr(
@@ -273,14 +275,25 @@ def test_gymnasium_backend_loads_the_policy_once_without_a_matching_record(s1_ru
     fake = {**table, "episodes": 2, "seed": 0, "mean_final_distance": 0.01, "episodes_per_s": 1.0}
     monkeypatch.setattr(evaluation, "evaluate_policy", lambda policy, *a, **k: fake)
     try:
-        record = reference_eval.evaluate_run_reference(s1_run, 2, seed=0, write=False)
+        record = reference_eval.evaluate_run_reference(s1_run, 2, seed=0)
         written = json.loads((s1_run / "eval.json").read_text())
+        # A run's eval.json of another evaluation (Table I's 10^5 episodes, say) is kept.
+        table_i = json.dumps({**written, "episodes": 100000}) + "\n"
+        (s1_run / "eval.json").write_text(table_i)
+        again = reference_eval.evaluate_run_reference(s1_run, 2, seed=0)
+        kept = (s1_run / "eval.json").read_text()
+        # write=False writes nothing, eval.json included
+        (s1_run / "eval.json").unlink()
+        reference_eval.evaluate_run_reference(s1_run, 2, seed=0, write=False)
+        unwritten = not (s1_run / "eval.json").exists()
     finally:
-        (s1_run / "eval.json").unlink(missing_ok=True)
-        (s1_run / "eval.md").unlink(missing_ok=True)
-    assert len(loads) == 1
+        for name in ("eval.json", "eval.md", "eval_gymnasium.json"):
+            (s1_run / name).unlink(missing_ok=True)
+    assert len(loads) == 3  # once a call
     assert record["mjx"]["source"] == "evaluated" and record["mjx"]["success"]["count"] == 2
     assert written["checkpoint_epoch"] == 1 and written["success"]["count"] == 2
+    assert again["mjx"]["source"] == "evaluated" and kept == table_i
+    assert unwritten
 
 
 def test_gymnasium_backend_refuses_s2_and_5d_runs(tmp_path):
