@@ -635,6 +635,43 @@ def test_the_committed_reach_term_pair_differs_in_the_reach_term_alone():
     assert "c_reach" not in stored["s1-dense-2048envs-default"]
 
 
+@pytest.mark.parametrize(
+    "base, run, changed",
+    [
+        ("s1-dense-reach1-2048envs-default", "s1-dense-reach1-2048envs-default-epoch25", {}),
+        ("s2-dense-2048envs-default-epoch5", "s2-dense-2048envs-default-epoch15", {}),
+        ("s2-dense-2048envs-default-epoch15", "s2-dense-reach1-2048envs-default", {"c_reach": 1.0}),
+    ],
+)
+def test_a_committed_dense_run_is_its_base_run_trained_on_and_gives_the_readme_row(
+    base, run, changed
+):
+    """The README's trained-on dense rows: each run is its base's configuration but for
+    its epochs (and ``changed``, the reach term), its eval.json is 10^5 episodes of its
+    last checkpoint under that configuration, and the README's row holds its success
+    and 95% interval."""
+    trained_dir = ROOT / "benchmarks" / "trained"
+    specs = {
+        name: spec_lib.RunSpec.from_dict(
+            json.loads((trained_dir / name / "config.json").read_text())["spec"]
+        )
+        for name in (base, run)
+    }
+    before, after = specs[base], specs[run]
+    expected = dataclasses.replace(
+        before, epochs=after.epochs, env_config={**before.env_config, **changed}
+    )
+    assert after == expected
+    stored = json.loads((trained_dir / run / "eval.json").read_text())
+    assert stored["episodes"] == 100_000 and stored["config_digest"] == evaluation.config_digest(
+        after
+    )
+    assert stored["checkpoint_epoch"] == run_lib.checkpoint_epoch(trained_dir / run) == after.epochs
+    success = stored["success"]
+    cell = f"{success['percent']:.2f} [{success['ci95'][0]:.2f}, {success['ci95'][1]:.2f}]"
+    assert cell in (ROOT / "README.md").read_text().replace("**", ""), cell
+
+
 def test_seeds_of_one_gated_curriculum_share_a_digest_whichever_stages_they_began():
     """A seed whose test success never reached the gate is one of the recipe's seeds,
     not a configuration of its own; another schedule is another configuration."""
