@@ -114,31 +114,80 @@ def test_best_kept_is_the_kept_epoch_of_highest_test_success_the_newest_among_eq
     assert (done.returncode, done.stdout) == (0, "24\n"), done.stderr
 
 
+def _evaluating_python(tmp_path: Path) -> Path:
+    """A folder whose ``python3`` echoes train.py and eval.py (as :func:`_echoing_python`),
+    eval.py then writing ``{"checkpoint_epoch": its --epoch or "last"}`` to the run's
+    eval.json, or exiting ``$FAKE_RC`` when set, and runs every other command for real."""
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    (fake / "python3").write_text(
+        "#!/bin/bash\n"
+        'case "$1" in\n'
+        '  train.py) echo "python3 $*"; exit 0 ;;\n'
+        '  eval.py) echo "python3 $*"; epoch=last\n'
+        "    while [ $# -gt 0 ]; do\n"
+        "      case $1 in --run) run=$2 ;; --epoch) epoch=$2 ;; esac; shift\n"
+        "    done\n"
+        '    [ -n "${FAKE_RC:-}" ] && exit "$FAKE_RC"\n'
+        '    echo "{\\"checkpoint_epoch\\": \\"$epoch\\"}" > "$run/eval.json"; exit 0 ;;\n'
+        "esac\n"
+        f'exec {sys.executable} "$@"\n'
+    )
+    (fake / "python3").chmod(0o755)
+    return fake
+
+
+def _packed_checkpoints(packed_file: Path) -> set[str]:
+    with tarfile.open(packed_file) as packed:
+        return {n.split("/")[2] for n in packed.getnames() if "/checkpoints/" in n}
+
+
 def test_default_preset_job_evaluates_the_best_kept_epoch_beside_the_last(tmp_path):
-    fake, out = _echoing_python(tmp_path, only="train.py|eval.py"), tmp_path / "out"
+    fake, out = _evaluating_python(tmp_path), tmp_path / "out"
     run = _kept_run(tmp_path, (23, 24, 25), {24: 0.6, 25: 0.4})
-    (run / "eval.json").write_text("{}")
+    (run / "eval-epoch13.json").write_text("{}")  # an earlier call's best: not today's
     call = f"RUN={run} SCENARIO=s2 KEEP=3 bash benchmarks/jobs/default_preset.sh"
     done = _helper(call, out, fake)
     assert done.returncode == 0, done.stderr
     best = (out / "s2-run-eval-epoch24.log").read_text()
     assert f"eval.py --run {run} --episodes 100000 --chunk 25000 --compare-paper --epoch 24" in best
     assert "--epoch" not in (out / "s2-run-eval.log").read_text()  # the last, as before
-    assert (run / "eval-epoch24.json").exists()
+    assert json.loads((run / "eval-epoch24.json").read_text()) == {"checkpoint_epoch": "24"}
+    assert json.loads((run / "eval.json").read_text()) == {"checkpoint_epoch": "last"}
+    assert not (run / "eval-epoch13.json").exists()
+    assert _packed_checkpoints(out / "s2-run.tar.gz") == {"25", "24"}
     with tarfile.open(out / "s2-run.tar.gz") as packed:
-        names = set(packed.getnames())
-    assert {n.split("/")[2] for n in names if n.startswith("s2-run/checkpoints/")} == {"25", "24"}
-    assert "s2-run/eval-epoch24.json" in names
-    # when the best is the last, one evaluation, one checkpoint
-    (out / "s2-run.tar.gz").unlink()
-    run = _kept_run(tmp_path / "again", (23, 24, 25), {25: 0.6})
-    done = _helper(
-        f"RUN={run} SCENARIO=s2 KEEP=3 bash benchmarks/jobs/default_preset.sh", out, fake
-    )
-    assert done.returncode == 0, done.stderr
+        assert {n for n in packed.getnames() if "/eval" in n} == {
+            "s2-run/eval.json",
+            "s2-run/eval-epoch24.json",
+        }
+    # A failed evaluation of the best epoch leaves no eval-epochN.json (not the last's
+    # eval.json under its name) and packs the last checkpoint alone.
+    run = _kept_run(tmp_path / "failed", (23, 24, 25), {24: 0.6})
+    (run / "eval.json").write_text('{"checkpoint_epoch": "last"}')
+    call = f"FAKE_RC=1 RUN={run} SCENARIO=s2 KEEP=3 bash benchmarks/jobs/default_preset.sh"
+    _helper(call, out, fake)
+    assert "--epoch 24" in (out / "s2-run-eval-epoch24.log").read_text()
     assert not list(run.glob("eval-epoch*.json"))
-    with tarfile.open(out / "s2-run.tar.gz") as packed:
-        assert {n.split("/")[2] for n in packed.getnames() if "/checkpoints/" in n} == {"25"}
+    assert _packed_checkpoints(out / "s2-run.tar.gz") == {"25"}
+    # When the best is the last, one evaluation, one checkpoint; and without test success
+    # in metrics.csv for the kept epochs, no best at all.
+    for name, success in (("again", {25: 0.6}), ("blank", {})):
+        run = _kept_run(tmp_path / name, (23, 24, 25), success)
+        if not success:
+            csv_path = run / "metrics.csv"
+            lines = csv_path.read_text().splitlines()
+            column = lines[0].split(",").index("test/is_success")
+            rows = [line.split(",") for line in lines[1:]]
+            for row in rows:
+                row[column] = ""
+            csv_path.write_text("\n".join([lines[0], *(",".join(r) for r in rows)]) + "\n")
+        done = _helper(
+            f"RUN={run} SCENARIO=s2 KEEP=3 bash benchmarks/jobs/default_preset.sh", out, fake
+        )
+        assert done.returncode == 0, done.stderr
+        assert not list(run.glob("eval-epoch*.json")), name
+        assert _packed_checkpoints(out / "s2-run.tar.gz") == {"25"}, name
 
 
 def test_pack_writes_one_file_of_the_small_files_and_checkpoints_without_the_buffer(tmp_path):

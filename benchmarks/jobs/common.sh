@@ -61,21 +61,25 @@ print(*kept_epochs_read_only(sys.argv[1] + '/checkpoints'), sep='\n')" "$1" 2>/d
 # best_kept RUN_DIR: of its kept checkpoints, the epoch with the highest test success in
 # metrics.csv (the newest among equals): a choice made on the training run's own test
 # episodes, so its 10^5-episode figure (fresh seeds) is named as the best epoch's.
+# Prints nothing, and fails, when no kept epoch has a test success in metrics.csv.
 best_kept() {
   # shellcheck disable=SC2046
   python3 -c "import csv, sys; kept = set(sys.argv[2:]); \
-rows = [r for r in csv.DictReader(open(sys.argv[1])) if r['epoch'] in kept]; \
+rows = [r for r in csv.DictReader(open(sys.argv[1])) if r['epoch'] in kept and r['test/is_success']]; \
 print(max(reversed(rows), key=lambda r: float(r['test/is_success']))['epoch'])" \
-    "$1/metrics.csv" $(kept "$1")
+    "$1/metrics.csv" $(kept "$1") 2>/dev/null
 }
 
-# evaluate RUN_DIR LOG [eval.py flags]: $EPISODES test episodes with the paper's table.
+# evaluate RUN_DIR LOG [eval.py flags]: $EPISODES test episodes with the paper's table;
+# returns eval.py's exit status.
 evaluate() {
-  local run=$1 log=$2
+  local run=$1 log=$2 rc
   shift 2
   python3 eval.py --run "$run" --episodes "$EPISODES" --chunk 25000 --compare-paper "$@" \
     >"$OUT/$log.log" 2>&1
+  rc=$?
   tail -n 14 "$OUT/$log.log"
+  return $rc
 }
 
 # pack RUN_DIR [EPOCH ...]: $OUT/<run name>.tar.gz with the run's config, metrics and
@@ -92,7 +96,7 @@ pack() {
     [ -f "$f" ] && members+=("$name/$(basename "$f")")
   done
   for e in $last "$@"; do
-    [ -d "$run/checkpoints/$e" ] && members+=("$name/checkpoints/$e")
+    [ -n "$e" ] && [ -d "$run/checkpoints/$e" ] && members+=("$name/checkpoints/$e")
   done
   tar -czf "$OUT/$name.tar.gz" -C "$parent" --exclude="$name/checkpoints/*/replay" "${members[@]}"
   du -h "$OUT/$name.tar.gz"

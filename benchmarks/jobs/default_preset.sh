@@ -45,11 +45,12 @@ piece "$R" "$(basename "$R")" "$TL" --scenario "$SCENARIO" --reward "$REWARD" --
   --epochs "$EPOCHS" "${SHAPING[@]}" --keep-checkpoints "$KEEP"
 best=
 if finished "$R"; then
+  rm -f "$R"/eval-epoch*.json # an earlier call's best, which may not be today's
   if [ "$KEEP" -gt 1 ]; then
-    best=$(best_kept "$R")
-    if [ "$best" != "$(kept "$R" | tail -n 1)" ]; then
+    best=$(best_kept "$R") || best=
+    if [ -n "$best" ] && [ "$best" != "$(kept "$R" | tail -n 1)" ]; then
       evaluate "$R" "$(basename "$R")-eval-epoch$best" --epoch "$best" &&
-        cp "$R/eval.json" "$R/eval-epoch$best.json"
+        cp "$R/eval.json" "$R/eval-epoch$best.json" || best=
     else
       best=
     fi

@@ -8,8 +8,7 @@ R=runs/s1-dense-long-s0
 piece "$R" s1-dense-long-s0 "$TL" --scenario s1 --reward dense --keep-checkpoints 30
 if [ "${EVAL:-0}" = 1 ]; then
   evaluate "$R" s1-dense-long-s0-eval-last
-  best=$(best_kept "$R")
-  evaluate "$R" "s1-dense-long-s0-eval-epoch$best" --epoch "$best"
+  best=$(best_kept "$R") && evaluate "$R" "s1-dense-long-s0-eval-epoch$best" --epoch "$best"
   pack "$R" "$best"
 else
   pack "$R"
