@@ -115,7 +115,9 @@ def figure(curves: Sequence[dict], *, x: str, layout: str):
                 xs = curve["columns"][x]
                 ys = [scale * v for v in curve["columns"][column]]
                 ax.plot(xs, ys, label=curve["label"], marker="." if len(xs) < 30 else None)
-            ax.set_title(title if len(groups) == 1 else f"{title}: {group[0]['label']}", fontsize=9)
+            ax.set_title(
+                title if layout == "overlay" else f"{title}: {group[0]['label']}", fontsize=9
+            )
             ax.set_xlabel(X_AXES[x])
             if column == "test/is_success":
                 ax.set_ylabel("success %")

@@ -401,10 +401,13 @@ def test_an_overlay_has_one_legend_under_its_panels_hiding_no_curve():
     assert box.y0 >= 0
     rows = plots.figure(curves[:2], x="env_steps", layout="rows")
     assert not rows.legends and all(not ax.get_legend() for ax in rows.axes)
+    assert rows.axes[3].get_title() == "test success rate: run 1 with a long label"
+    one = plots.figure(curves[:1], x="env_steps", layout="rows")  # one row names its run too
+    assert one.axes[0].get_title() == "test success rate: run 0 with a long label"
     import matplotlib.pyplot as plt
 
-    plt.close(fig)
-    plt.close(rows)
+    for drawn in (fig, rows, one):
+        plt.close(drawn)
 
 
 # ------------------------------------------------------------ failures
