@@ -14,7 +14,9 @@ reports:
 
 - the geom touching at the end of the step that latched the collision;
 - the step of the first collision;
-- whether the block was between the fingers then;
+- whether the block was between the fingers then, the grip-site-to-block
+  distance then, and whether the gripper had come within 3 cm of the block
+  before (``grip_block_at_collision_quartiles``, ``reached_block_before``);
 - the smallest R_o up to that step.
 
 It also reports the spawn: R_o at reset. A contact that starts and ends
@@ -52,11 +54,13 @@ def anatomy(hits, collided, r_o, grip_block, names) -> dict:
     episodes = collided.shape[1]
     hit_eps = np.flatnonzero(collided[-1])
     first_geom, touched = collections.Counter(), collections.Counter()
-    steps, held, r_min = [], [], []
+    steps, held, r_min, apart, reached = [], [], [], [], []
     for e in hit_eps:
         t = int(np.argmax(collided[:, e]))
         steps.append(t)
         held.append(bool(grip_block[t, e] < HELD_DISTANCE))
+        apart.append(float(grip_block[t, e]))
+        reached.append(bool(np.min(grip_block[: max(t, 1), e]) < HELD_DISTANCE))
         r_min.append(float(np.min(r_o[: max(t, 1), e])))
         at_t = np.flatnonzero(hits[t, e])  # the step whose substeps latched the flag
         first_geom[names[int(at_t[0])] if len(at_t) else "(within a step)"] += 1
@@ -72,6 +76,10 @@ def anatomy(hits, collided, r_o, grip_block, names) -> dict:
         "episodes_touching": dict(touched.most_common()),
         "collision_step_quartiles": quartiles,
         "held_at_collision": float(np.mean(held)) if held else None,
+        "grip_block_at_collision_quartiles": (
+            np.percentile(apart, [25, 50, 75]).tolist() if apart else None
+        ),
+        "reached_block_before": float(np.mean(reached)) if reached else None,
         "median_min_r_o_before": float(np.median(r_min)) if r_min else None,
         "spawn_r_o_below": {f"{d:.2f}": float(np.mean(spawn < d)) for d in (0.02, 0.05, 0.1)},
         # The spawn floor: how many collisions started near the obstacle, and

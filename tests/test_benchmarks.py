@@ -390,12 +390,16 @@ def test_collision_anatomy_summarises_hand_built_episodes():
     r_o = np.array([[0.3, 0.2, 0.04], [0.3, 0.1, 0.0], [0.3, 0.0, 0.0], [0.3, 0.0, 0.0]])
     grip_block = np.full((4, 3), 0.1)
     grip_block[1, 2] = 0.01  # episode 2 holds the block when it collides
+    grip_block[:, 1] = [0.2, 0.02, 0.06, 0.06]  # episode 1 was by it at step 1, 6 cm off at 2
     a = anatomy(hits, collided, r_o, grip_block, ["palm", "r_finger"])
     assert a["episodes"] == 3 and a["collided"] == 2
     assert a["first_geom"] == {"palm": 1, "(within a step)": 1}
     assert a["episodes_touching"] == {"palm": 1, "r_finger": 1}
     assert a["collision_step_quartiles"] == pytest.approx([1.25, 1.5, 1.75])
     assert a["held_at_collision"] == 0.5
+    assert a["grip_block_at_collision_quartiles"] == pytest.approx([0.0225, 0.035, 0.0475])
+    # episode 1 came within 3 cm before its hit; episode 2, hit at step 1, had only its reset
+    assert a["reached_block_before"] == 0.5
     assert a["median_min_r_o_before"] == pytest.approx((0.1 + 0.04) / 2)  # steps before the hit
     assert a["spawn_r_o_below"] == pytest.approx({"0.02": 0.0, "0.05": 1 / 3, "0.10": 1 / 3})
     assert a["collided_spawned_near"] == 1  # episode 2 starts 4 cm away
