@@ -28,7 +28,8 @@ MUJOCO_GL is set). --backend gymnasium runs an S1 run's policy on
 Gymnasium-Robotics FetchPickAndPlace-v4 (CPU MuJoCo) and prints its success
 beside the MJX env's on as many episodes (from eval.json when it holds the
 same checkpoint, episodes and seed, else evaluated and written to eval.json only
-where the run has none; --no-mjx skips it); it writes eval_gymnasium.json (ddpg_jax.video, ddpg_jax.reference_eval).
+where the run has none; --no-mjx skips it); it writes eval_gymnasium.json
+(ddpg_jax.video, ddpg_jax.reference_eval).
 """
 
 from __future__ import annotations
