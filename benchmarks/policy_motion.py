@@ -10,7 +10,9 @@ episodes and reports, averaged over episodes:
 - the gripper's path length (the grip site's travel, summed over steps);
 - the grip-site-to-block distance at reset, at its closest and at the end,
   and the share of episodes whose gripper came within 3 cm of the block;
-- how far the block moved (start to end);
+- how far the block moved (start to end), and the share of blocks that
+  left the table (ended 5 cm below their start; with targets, also split
+  by targets in the air and on the table);
 - when the block got to the target: the share there at the end (overall,
   for targets in the air and on the table) and at any step, the median
   first step there, and the share that left it again.
@@ -34,6 +36,7 @@ import mjx_fetch  # noqa: E402, F401  (XLA's CPU flags, before JAX starts)
 
 NEAR_BLOCK = 0.03  # m: "the gripper reached the block"
 AIR = 0.01  # m: a target this far above the block's start is "in the air"
+FELL = 0.05  # m: a block ending this far below its start has left the table
 
 
 def summarise(
@@ -62,7 +65,13 @@ def summarise(
         "grip_block_end_m": float(grip_block[-1].mean()),
         "reached_block": float(np.mean(closest < NEAR_BLOCK)),
         "block_moved_m": float(np.linalg.norm(block[-1] - block[0], axis=-1).mean()),
+        "block_fell": float(np.mean(_fell(block))),
     }
+
+
+def _fell(block: np.ndarray) -> np.ndarray:
+    """(E,) bool: the block ended FELL below where it started (off the table)."""
+    return block[-1, :, 2] < block[0, :, 2] - FELL
 
 
 def _target_timing(block: np.ndarray, goal: np.ndarray, threshold: float) -> dict:
@@ -82,6 +91,8 @@ def _target_timing(block: np.ndarray, goal: np.ndarray, threshold: float) -> dic
         "at_target_ever": float(ever.mean()),
         "first_step_at_target_median": float(np.median(first[ever])) if ever.any() else None,
         "left_target": float((ever & ~at_target[-1]).mean()),
+        "block_fell_in_air": float(_fell(block)[in_air].mean()) if in_air.any() else None,
+        "block_fell_on_table": float(_fell(block)[~in_air].mean()) if (~in_air).any() else None,
     }
 
 

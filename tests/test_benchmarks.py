@@ -445,6 +445,7 @@ def test_policy_motion_summarises_hand_built_episodes():
     assert s["grip_block_end_m"] == pytest.approx((0.0 + 0.2) / 2)
     assert s["reached_block"] == 0.5
     assert s["block_moved_m"] == pytest.approx((0.05 + 0.0) / 2)
+    assert s["block_fell"] == 0.0
     assert "at_target_end" not in s
 
     # Targets: episode 0's block is 0.02 m from its target after step 1 and
@@ -464,6 +465,15 @@ def test_policy_motion_summarises_hand_built_episodes():
     assert (t["at_target_end"], t["at_target_ever"], t["left_target"]) == (0.5, 1.0, 0.5)
     far = summarise(actions, grip, block, goal + 1.0)
     assert far["at_target_ever"] == 0.0 and far["first_step_at_target_median"] is None
+    # Episode 1's block knocked off the table (0.3 m down); episode 0's target in the air.
+    fallen = block.copy()
+    fallen[2, 1, 2] = -0.3
+    air = goal.copy()
+    air[0, 2] = 0.1
+    f = summarise(actions, grip, fallen, air)
+    assert f["block_fell"] == 0.5
+    assert (f["block_fell_in_air"], f["block_fell_on_table"]) == (0.0, 1.0)
+    assert summarise(actions, grip, fallen + [0.0, 0.0, 0.049])["block_fell"] == 0.5  # a shift
 
 
 @pytest.mark.parametrize(
