@@ -10,9 +10,12 @@ episodes and reports, averaged over episodes:
 - the gripper's path length (the grip site's travel, summed over steps);
 - the grip-site-to-block distance at reset, at its closest and at the end,
   and the share of episodes whose gripper came within 3 cm of the block;
-- how far the block moved (start to end), and the share of blocks that
-  left the table (ended 5 cm below their start; with targets, also split
-  by targets in the air and on the table);
+- how far the block moved (start to end), the share of blocks that left
+  the table (ended 5 cm below their start; with targets, also split by
+  targets in the air and on the table), and the share that ended past the
+  table's edge without falling (held or pinned by the gripper);
+- for targets in the air, the block's horizontal distance to the target at
+  the start and at the end;
 - when the block got to the target: the share there at the end (overall,
   for targets in the air and on the table) and at any step, the median
   first step there, and the share that left it again.
@@ -45,18 +48,30 @@ def summarise(
     block: np.ndarray,
     goal: np.ndarray | None = None,
     threshold: float = 0.05,
+    table_xy: tuple[float, float, float, float] | None = None,
 ) -> dict:
     """Per-run averages from actions (T, E, A), grip and block positions (T + 1, E, 3).
 
     With the targets ``goal`` (E, 3), also when the block got to the target
     (within ``threshold``): at the end, at any step, the median first step
-    of those that got there, and the share that got there but left again.
+    of those that got there, and the share that got there but left again;
+    and, for targets in the air, the block's horizontal distance to the
+    target at the start and at the end. With the table top's
+    ``table_xy`` = (x_min, x_max, y_min, y_max), the share of blocks that end
+    past its edge without falling (held or pinned by the gripper).
     """
     actions, grip, block = (np.asarray(x, np.float64) for x in (actions, grip, block))
     grip_block = np.linalg.norm(grip - block, axis=-1)  # (T + 1, E)
     closest = grip_block.min(axis=0)
+    past = {}
+    if table_xy is not None:
+        x_min, x_max, y_min, y_max = table_xy
+        x, y = block[-1, :, 0], block[-1, :, 1]
+        outside = (x < x_min) | (x > x_max) | (y < y_min) | (y > y_max)
+        past = {"block_past_table_edge": float(np.mean(outside & ~_fell(block)))}
     return {
         **({} if goal is None else _target_timing(block, goal, threshold)),
+        **past,
         "episodes": int(grip.shape[1]),
         "mean_abs_action": np.abs(actions).mean(axis=(0, 1)).round(4).tolist(),
         "gripper_path_m": float(np.linalg.norm(np.diff(grip, axis=0), axis=-1).sum(0).mean()),
@@ -67,6 +82,13 @@ def summarise(
         "block_moved_m": float(np.linalg.norm(block[-1] - block[0], axis=-1).mean()),
         "block_fell": float(np.mean(_fell(block))),
     }
+
+
+def _mean_xy(block: np.ndarray, goal: np.ndarray, which: np.ndarray) -> float | None:
+    """Mean horizontal block-to-target distance (m) over the episodes ``which``."""
+    if not which.any():
+        return None
+    return float(np.linalg.norm(block[which, :2] - goal[which, :2], axis=-1).mean())
 
 
 def _fell(block: np.ndarray) -> np.ndarray:
@@ -92,6 +114,8 @@ def _target_timing(block: np.ndarray, goal: np.ndarray, threshold: float) -> dic
         "first_step_at_target_median": float(np.median(first[ever])) if ever.any() else None,
         "left_target": float((ever & ~at_target[-1]).mean()),
         "block_fell_in_air": float(_fell(block)[in_air].mean()) if in_air.any() else None,
+        "block_target_xy_start_in_air_m": _mean_xy(block[0], goal, in_air),
+        "block_target_xy_end_in_air_m": _mean_xy(block[-1], goal, in_air),
         "block_fell_on_table": float(_fell(block)[~in_air].mean()) if (~in_air).any() else None,
     }
 
@@ -107,6 +131,22 @@ def record(env, act, episodes: int, seed: int):
 
     actions, grip, block, goal = record_episodes(env, act, episodes, seed, frame)
     return actions[:-1], grip, block, goal[0]
+
+
+def table_top_xy(model) -> tuple[float, float, float, float]:
+    """(x_min, x_max, y_min, y_max) of the scene's "table" box geom (m)."""
+    import mujoco
+
+    geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "table")
+    body = model.geom_bodyid[geom]
+    centre = model.body_pos[body] + model.geom_pos[geom]
+    half = model.geom_size[geom]
+    return (
+        float(centre[0] - half[0]),
+        float(centre[0] + half[0]),
+        float(centre[1] - half[1]),
+        float(centre[1] + half[1]),
+    )
 
 
 def run_parser(description: str) -> argparse.ArgumentParser:
@@ -146,7 +186,8 @@ def main(argv=None):
         act = checkpoint_controller(policy)
         threshold = policy.env.config.distance_threshold
         recorded = record(policy.env, act, args.episodes, args.seed)
-        results[run_dir] = summarise(*recorded, threshold=threshold)
+        table = table_top_xy(policy.env.mj_model)
+        results[run_dir] = summarise(*recorded, threshold=threshold, table_xy=table)
         results[run_dir]["epoch"] = policy.epoch
     print(json.dumps(results, indent=1))
 

@@ -474,6 +474,26 @@ def test_policy_motion_summarises_hand_built_episodes():
     assert f["block_fell"] == 0.5
     assert (f["block_fell_in_air"], f["block_fell_on_table"]) == (0.0, 1.0)
     assert summarise(actions, grip, fallen + [0.0, 0.0, 0.049])["block_fell"] == 0.5  # a shift
+    assert f["block_target_xy_start_in_air_m"] == pytest.approx(0.02)  # episode 0: 0.1 to 0.12
+    assert f["block_target_xy_end_in_air_m"] == pytest.approx(0.03)
+    assert "block_past_table_edge" not in f
+    # A table top of x in [0, 0.12]: episode 0's block (x 0.15, not fallen) ends past its
+    # edge; episode 1's fell, which is not "past the edge".
+    edge = summarise(actions, grip, fallen, air, table_xy=(0.0, 0.12, -1.0, 1.0))
+    assert edge["block_past_table_edge"] == 0.5
+    wide = summarise(actions, grip, fallen, air, table_xy=(0.0, 0.2, -1.0, 1.0))
+    assert wide["block_past_table_edge"] == 0.0
+
+
+def test_policy_motion_reads_the_scenes_table_top():
+    import mujoco
+
+    from benchmarks.policy_motion import table_top_xy
+    from mjx_fetch.env import XML_PATH
+
+    model = mujoco.MjModel.from_xml_path(str(XML_PATH))
+    # xml: <body name="table" pos="1.3 0.75 0.2"> with a box of half-sizes 0.25 0.35 0.2
+    assert table_top_xy(model) == pytest.approx((1.05, 1.55, 0.4, 1.1))
 
 
 @pytest.mark.parametrize(
