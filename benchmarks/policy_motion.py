@@ -63,12 +63,13 @@ def summarise(
     actions, grip, block = (np.asarray(x, np.float64) for x in (actions, grip, block))
     grip_block = np.linalg.norm(grip - block, axis=-1)  # (T + 1, E)
     closest = grip_block.min(axis=0)
+    fell = _fell(block)
     past = {}
     if table_xy is not None:
         x_min, x_max, y_min, y_max = table_xy
         x, y = block[-1, :, 0], block[-1, :, 1]
         outside = (x < x_min) | (x > x_max) | (y < y_min) | (y > y_max)
-        past = {"block_past_table_edge": float(np.mean(outside & ~_fell(block)))}
+        past = {"block_past_table_edge": float(np.mean(outside & ~fell))}
     return {
         **({} if goal is None else _target_timing(block, goal, threshold)),
         **past,
@@ -80,15 +81,13 @@ def summarise(
         "grip_block_end_m": float(grip_block[-1].mean()),
         "reached_block": float(np.mean(closest < NEAR_BLOCK)),
         "block_moved_m": float(np.linalg.norm(block[-1] - block[0], axis=-1).mean()),
-        "block_fell": float(np.mean(_fell(block))),
+        "block_fell": float(np.mean(fell)),
     }
 
 
-def _mean_xy(block: np.ndarray, goal: np.ndarray, which: np.ndarray) -> float | None:
-    """Mean horizontal block-to-target distance (m) over the episodes ``which``."""
-    if not which.any():
-        return None
-    return float(np.linalg.norm(block[which, :2] - goal[which, :2], axis=-1).mean())
+def _mean_over(values: np.ndarray, which: np.ndarray) -> float | None:
+    """The mean of (E,) ``values`` over the episodes ``which``; None when there are none."""
+    return float(values[which].mean()) if which.any() else None
 
 
 def _fell(block: np.ndarray) -> np.ndarray:
@@ -102,21 +101,22 @@ def _target_timing(block: np.ndarray, goal: np.ndarray, threshold: float) -> dic
     ever = at_target[1:].any(axis=0)  # frame 0 is the reset, before any action
     first = np.argmax(at_target[1:], axis=0) + 1  # the step after which it was there
     in_air = goal[:, 2] - block[0, :, 2] > AIR  # else on the table, where the block starts
+    fell = _fell(block)
+    xy_start = np.linalg.norm(block[0, :, :2] - goal[:, :2], axis=-1)  # horizontal
+    xy_end = np.linalg.norm(block[-1, :, :2] - goal[:, :2], axis=-1)
     return {
         "block_target_end_m": float(np.linalg.norm(block[-1] - goal, axis=-1).mean()),
         "at_target_end": float(at_target[-1].mean()),
         "targets_in_air": float(in_air.mean()),
-        "at_target_end_in_air": float(at_target[-1][in_air].mean()) if in_air.any() else None,
-        "at_target_end_on_table": (
-            float(at_target[-1][~in_air].mean()) if (~in_air).any() else None
-        ),
+        "at_target_end_in_air": _mean_over(at_target[-1], in_air),
+        "at_target_end_on_table": _mean_over(at_target[-1], ~in_air),
         "at_target_ever": float(ever.mean()),
         "first_step_at_target_median": float(np.median(first[ever])) if ever.any() else None,
         "left_target": float((ever & ~at_target[-1]).mean()),
-        "block_fell_in_air": float(_fell(block)[in_air].mean()) if in_air.any() else None,
-        "block_target_xy_start_in_air_m": _mean_xy(block[0], goal, in_air),
-        "block_target_xy_end_in_air_m": _mean_xy(block[-1], goal, in_air),
-        "block_fell_on_table": float(_fell(block)[~in_air].mean()) if (~in_air).any() else None,
+        "block_fell_in_air": _mean_over(fell, in_air),
+        "block_target_xy_start_in_air_m": _mean_over(xy_start, in_air),
+        "block_target_xy_end_in_air_m": _mean_over(xy_end, in_air),
+        "block_fell_on_table": _mean_over(fell, ~in_air),
     }
 
 
