@@ -85,9 +85,10 @@ def test_finished_reads_the_runs_epochs_from_its_config_and_checkpoint(tmp_path)
     assert _helper(f"finished {run}", tmp_path / "out").returncode == 0
 
 
-def _kept_run(tmp_path: Path, kept: tuple[int, ...], success: dict[int, float]) -> Path:
+def _kept_run(tmp_path: Path, kept: tuple[int, ...], success: dict[int, float] | None) -> Path:
     """A copy of the committed run, finished at its epoch 25, with checkpoints ``kept``
-    and its metrics.csv's test success set to ``success`` (0 elsewhere)."""
+    and its metrics.csv's test success set to ``success`` (0 elsewhere; None: every
+    cell blank)."""
     run = tmp_path / "runs" / "s2-run"
     shutil.copytree(TRAINED, run)
     for epoch in kept:
@@ -101,7 +102,7 @@ def _kept_run(tmp_path: Path, kept: tuple[int, ...], success: dict[int, float]) 
     column, rows = header.index("test/is_success"), []
     for line in lines[1:]:
         cells = line.split(",")
-        cells[column] = str(success.get(int(cells[0]), 0.0))
+        cells[column] = "" if success is None else str(success.get(int(cells[0]), 0.0))
         rows.append(",".join(cells))
     (run / "metrics.csv").write_text("\n".join([lines[0], *rows]) + "\n")
     return run
@@ -172,16 +173,8 @@ def test_default_preset_job_evaluates_the_best_kept_epoch_beside_the_last(tmp_pa
     assert _packed_checkpoints(out / "s2-run.tar.gz") == {"25"}
     # When the best is the last, one evaluation, one checkpoint; and without test success
     # in metrics.csv for the kept epochs, no best at all.
-    for name, success in (("again", {25: 0.6}), ("blank", {})):
+    for name, success in (("again", {25: 0.6}), ("blank", None)):
         run = _kept_run(tmp_path / name, (23, 24, 25), success)
-        if not success:
-            csv_path = run / "metrics.csv"
-            lines = csv_path.read_text().splitlines()
-            column = lines[0].split(",").index("test/is_success")
-            rows = [line.split(",") for line in lines[1:]]
-            for row in rows:
-                row[column] = ""
-            csv_path.write_text("\n".join([lines[0], *(",".join(r) for r in rows)]) + "\n")
         done = _helper(
             f"RUN={run} SCENARIO=s2 KEEP=3 bash benchmarks/jobs/default_preset.sh", out, fake
         )
