@@ -624,8 +624,7 @@ def test_the_committed_reach_term_pair_differs_in_the_reach_term_alone():
     trained_dir = ROOT / "benchmarks" / "trained"
     specs, stored = {}, {}
     for name in ("s1-dense-2048envs-default", "s1-dense-reach1-2048envs-default"):
-        config = json.loads((trained_dir / name / "config.json").read_text())["spec"]
-        specs[name] = spec_lib.RunSpec.from_dict(config)
+        specs[name] = trained.read_run_spec(trained_dir / name)[1]
         stored[name] = json.loads((trained_dir / name / "eval.json").read_text())
         assert evaluation.config_digest(specs[name]) == stored[name]["config_digest"]
         assert stored[name]["episodes"] == 100_000 and stored[name]["checkpoint_epoch"] == 10
@@ -654,13 +653,7 @@ def test_a_committed_dense_run_is_its_base_run_trained_on_and_gives_the_readme_r
     last checkpoint under that configuration, and the README's row holds its success
     and 95% interval."""
     trained_dir = ROOT / "benchmarks" / "trained"
-    specs = {
-        name: spec_lib.RunSpec.from_dict(
-            json.loads((trained_dir / name / "config.json").read_text())["spec"]
-        )
-        for name in (base, run)
-    }
-    before, after = specs[base], specs[run]
+    before, after = (trained.read_run_spec(trained_dir / name)[1] for name in (base, run))
     expected = dataclasses.replace(
         before, epochs=after.epochs, env_config={**before.env_config, **changed}
     )
