@@ -36,6 +36,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import mjx_fetch  # noqa: E402, F401  (XLA's CPU flags, before JAX starts)
+from benchmarks.policy_motion import NEAR_BLOCK  # noqa: E402  ("reached the block")
 
 HELD_DISTANCE = 0.03  # grip site to block centre (m): the block is between the fingers
 SPAWN_NEAR = 0.05  # R_o at reset (m) below which a collision may be unavoidable
@@ -60,7 +61,7 @@ def anatomy(hits, collided, r_o, grip_block, names) -> dict:
         steps.append(t)
         held.append(bool(grip_block[t, e] < HELD_DISTANCE))
         apart.append(float(grip_block[t, e]))
-        reached.append(bool(np.min(grip_block[: max(t, 1), e]) < HELD_DISTANCE))
+        reached.append(bool(np.min(grip_block[: max(t, 1), e]) < NEAR_BLOCK))
         r_min.append(float(np.min(r_o[: max(t, 1), e])))
         at_t = np.flatnonzero(hits[t, e])  # the step whose substeps latched the flag
         first_geom[names[int(at_t[0])] if len(at_t) else "(within a step)"] += 1
